@@ -3,7 +3,6 @@
 - ``run_particle_filter`` (and its pure pieces ``pf_init`` / ``pf_update``): the paper's particle
   filter over ``[q, qdot]``, returning the posterior per step and the RULA-score distribution.
 - ``online_ik`` and ``offline_traj_ik``: the paper's least-squares baselines.
-- ``run_estimators``: all three on one trajectory, for studies.
 - ``Trajectory``, ``load_trajectory``, ``save_trajectory``, ``trajectory_to_observations``:
   reading and writing interaction-point trajectories (CSV / NPZ).
 """
@@ -32,6 +31,7 @@ from ._observation import (
 )
 from ._pf import (
     N_RISK_BINS,
+    WORKING_POSTURE,
     ParticleFilterConfig,
     ParticleFilterOutput,
     ParticleState,
@@ -58,6 +58,7 @@ from ._trajectory_io import (
 __all__ = [
     "COMPONENTS",
     "N_RISK_BINS",
+    "WORKING_POSTURE",
     "GripObservation",
     "IKTrajectory",
     "LMSettings",

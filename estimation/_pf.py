@@ -1,12 +1,14 @@
 """Particle filter for the human posture from the interaction point's trajectory (paper, Sec. IV-B).
 
 State per particle: ``[q, qdot]`` (10 + 10). Motion model: the paper's constant velocity with white
-acceleration noise (``_smc.constant_velocity_predict``). Observation: grip pose and twist (the
-values of ``kinematics.hand_pose`` / ``hand_velocity``) with a Gaussian likelihood
-(``_observation``).
-Particles outside the joint limits or the shoulder validity get weight zero. Prior: a normal
-around the neutral posture truncated to the joint limits, with zero velocity (the person starts
-static and neutral). Systematic resampling when the ESS falls below a fraction of ``n_particles``.
+acceleration noise (``_smc.constant_velocity_predict``), optionally with a restoring force toward
+the prior posture (``stiffness``, ``damping``), and joint stops at the limits. Observation: grip
+pose and twist (the values of ``kinematics.hand_pose`` / ``hand_velocity``) with a Gaussian
+likelihood (``_observation``).
+Particles outside the shoulder validity get weight zero (the joint stops keep them inside the
+fixed limits). Prior: a normal around the neutral posture truncated to the joint limits, with
+zero velocity (the person starts static and neutral). Systematic resampling when the ESS falls
+below a fraction of ``n_particles``.
 
 Usage is a pair of pure functions, ``pf_init`` and ``pf_update``, and a ``lax.scan`` driver
 ``run_particle_filter`` over a whole trajectory.
@@ -40,6 +42,12 @@ from ._smc import effective_sample_size, normalize_log_weights, systematic_resam
 
 N_RISK_BINS = 7  # RULA grand scores 1..7
 
+# A generic seated working posture, from the RULA worksheet's lowest-scoring bands (McAtamney &
+# Corlett 1993): trunk upright, upper arm 20 degrees forward, elbow 80 degrees (inside the
+# 60-100 band), forearm and wrist neutral. A sensible ``prior_mean`` (and rest posture) for a
+# person working at a table; the default stays the neutral posture 0 of the paper.
+WORKING_POSTURE = np.radians([0.0, 0.0, 0.0, 20.0, 0.0, 0.0, 80.0, 0.0, 0.0, 0.0])
+
 _static = dict(static=True)
 
 
@@ -68,8 +76,16 @@ class ParticleFilterConfig:
             static target after 1 s, with 0.005 it was within 4 mm.
         noise: observation noise per component (the likelihood's weights).
         resample_threshold: resample when ESS < resample_threshold * n_particles, ().
-        prior_mean: mean of the prior posture (rad), (10,); default the neutral posture 0.
+        prior_mean: mean of the prior posture (rad), (10,); default the neutral posture 0. It
+            is also the rest posture the restoring force pulls toward.
         prior_std: standard deviation of the prior posture before truncation (rad), (10,).
+        stiffness: restoring stiffness ``k`` (1/s^2), () or (10,). The motion model becomes a
+            damped spring toward ``prior_mean``, ``qddot = -k (q - prior_mean) - c qdot + a``:
+            people return to a comfortable posture when the task does not pin it. The hand pose
+            fixes 6 of the 10 joints' degrees of freedom; along the other 4 (trunk and elbow
+            swivel) nothing else does, and the constant-velocity model lets the cloud wander
+            there. 0 (the default) is the paper's constant-velocity model.
+        damping: velocity damping ``c`` (1/s), () or (10,); 0 is the paper's model.
     """
 
     n_particles: int = dataclasses.field(default=2000, metadata=_static)
@@ -80,6 +96,8 @@ class ParticleFilterConfig:
     resample_threshold: ArrayLike = 0.5
     prior_mean: ArrayLike = dataclasses.field(default_factory=lambda: np.zeros(N_JOINTS))
     prior_std: ArrayLike = dataclasses.field(default_factory=_default_prior_std)
+    stiffness: ArrayLike = 0.0
+    damping: ArrayLike = 0.0
 
 
 @jax.tree_util.register_dataclass
@@ -138,7 +156,7 @@ def _check_config(config: ParticleFilterConfig) -> None:
         if np.shape(getattr(config, name)) != (N_JOINTS,):
             raise ValueError(f"config.{name} must have shape ({N_JOINTS},), "
                              f"got {np.shape(getattr(config, name))}")
-    for name in ("accel_std", "q_std"):
+    for name in ("accel_std", "q_std", "stiffness", "damping"):
         if np.shape(getattr(config, name)) not in ((), (N_JOINTS,)):
             raise ValueError(f"config.{name} must be a scalar or ({N_JOINTS},), "
                              f"got {np.shape(getattr(config, name))}")
@@ -148,8 +166,9 @@ def pf_init(key: Array, params: HumanParams, config: ParticleFilterConfig) -> Pa
     """Sample the prior cloud: truncated normal posture around ``prior_mean``, zero velocity.
 
     Each joint is drawn from its normal truncated to the fixed joint limits; draws that violate
-    the posture-dependent shoulder validity get weight zero (they are rare and a cloud of only
-    invalid particles is not possible: the neutral posture itself is valid).
+    the posture-dependent shoulder validity get weight zero. If every draw does (a prior far
+    inside the invalid set), the weights are uniform and the first updates are flagged
+    ``degenerate`` until the cloud reaches the valid set.
 
     Args:
         key: PRNG key.
@@ -180,8 +199,7 @@ def pf_init(key: Array, params: HumanParams, config: ParticleFilterConfig) -> Pa
                                     shape, dtype)
     q = jnp.clip(mean[None] + std[None] * z, lo[None], hi[None])
     ok = jax.vmap(lambda x: is_valid(x, params))(q)
-    lw = jnp.where(ok, jnp.zeros((n,), dtype), -jnp.inf)
-    lw = lw - jax.nn.logsumexp(lw)
+    lw, _ = normalize_log_weights(jnp.where(ok, jnp.zeros((n,), dtype), -jnp.inf))
     return ParticleState(q=q, qdot=jnp.zeros_like(q), log_weights=lw)
 
 
@@ -209,10 +227,11 @@ def _summary(x, log_weights, ess, resampled, degenerate, log_evidence, risk_fn):
 def _cloud_step(key, x, log_weights, obs, params, config):
     """One SIR step on the structure-of-arrays cloud ``x = [q; qdot]``, (20, n_particles).
 
-    The same arithmetic as ``_smc.sir_update`` with ``constant_velocity_predict``,
-    ``_observation.log_likelihood`` and ``kinematics.is_valid``, written for the (20, n) layout
-    (``_cloud_model``): predict, weight (invalid or NaN likelihood -> weight zero), skip the step
-    if every weight is zero, resample systematically when the ESS is low.
+    The arithmetic of ``_smc.sir_update`` with ``constant_velocity_predict`` (plus the restoring
+    force and the joint stops), ``_observation.log_likelihood`` and ``kinematics.is_valid``,
+    written for the (20, n) layout (``_cloud_model``): predict, weight (invalid or NaN
+    likelihood -> weight zero), skip the step if every weight is zero, resample systematically
+    when the ESS is low.
     """
     dtype = x.dtype
     n = log_weights.shape[0]
@@ -222,11 +241,25 @@ def _cloud_step(key, x, log_weights, obs, params, config):
     per_joint = lambda v: jnp.broadcast_to(jnp.asarray(v, dtype), (N_JOINTS,))[:, None]
     dt = jnp.asarray(obs.dt, dtype)
     q, qdot = x[:N_JOINTS], x[N_JOINTS:]
-    pred = jnp.concatenate([q + dt * qdot + per_joint(config.q_std) * eps[1],
-                            qdot + dt * per_joint(config.accel_std) * eps[0]])
-    # Materialise the predicted cloud: otherwise XLA fuses the noise (hash, erfinv) into each of
-    # its many consumers and evaluates it again in each (the step was 2.5x slower).
-    pred = jax.lax.optimization_barrier(pred)
+    # Materialise the noisy constant-velocity prediction: otherwise XLA fuses the noise (hash,
+    # erfinv) into each of its many consumers and evaluates it again in each (the step was 2.5x
+    # slower; adding the terms below inside this expression made it 2x slower again).
+    pred = jax.lax.optimization_barrier(jnp.concatenate(
+        [q + dt * qdot + per_joint(config.q_std) * eps[1],
+         qdot + dt * per_joint(config.accel_std) * eps[0]]))
+    # The restoring force, then the joint stops: a particle driven past a joint limit stops there
+    # (its velocity on that joint is lost) instead of leaving the feasible set. Without the stops
+    # a collapsed cloud moving with one velocity crossed a limit as a whole, every particle got
+    # weight zero and the filter skipped every later step.
+    rest = jnp.asarray(config.prior_mean, dtype)[:, None]
+    q_free = pred[:N_JOINTS]
+    qdot_free = pred[N_JOINTS:] - dt * (per_joint(config.stiffness) * (q - rest)
+                                        + per_joint(config.damping) * qdot)
+    lo, hi = joint_limits(params)
+    lo, hi = lo.astype(dtype)[:, None], hi.astype(dtype)[:, None]
+    stopped = (q_free < lo) | (q_free > hi)
+    pred = jax.lax.optimization_barrier(jnp.concatenate(
+        [jnp.clip(q_free, lo, hi), jnp.where(stopped, jnp.zeros_like(qdot_free), qdot_free)]))
     q_pred, qdot_pred = pred[:N_JOINTS], pred[N_JOINTS:]
     loglik = cloud_log_likelihood(q_pred, qdot_pred, obs, params, config.noise)
     loglik = jnp.where(cloud_is_valid(q_pred, params) & ~jnp.isnan(loglik), loglik, -jnp.inf)
@@ -236,7 +269,10 @@ def _cloud_step(key, x, log_weights, obs, params, config):
     loglik = jax.lax.optimization_barrier(loglik)
     new_lw, log_evidence = normalize_log_weights(log_weights + loglik)
     degenerate = ~jnp.isfinite(log_evidence)
-    pred = jnp.where(degenerate, x, pred)
+    # A skipped step keeps the postures and stops the cloud: carrying on with the velocities that
+    # led every particle out of the feasible set would only repeat the failure.
+    still = jnp.concatenate([x[:N_JOINTS], jnp.zeros_like(x[N_JOINTS:])])
+    pred = jnp.where(degenerate, still, pred)
     new_lw = jnp.where(degenerate, log_weights, new_lw)
     log_evidence = jnp.where(degenerate, jnp.zeros_like(log_evidence), log_evidence)
     ess = effective_sample_size(new_lw)

@@ -59,7 +59,8 @@ NOTES = """## How the reference and the observations were made
 - The dataset authors' processed angle files (undocumented conventions) serve only as the
   elbow sanity check above, never as the reference.
 - The particle filter's estimate is its posterior mean. "PF skipped" steps are steps where
-  every predicted particle fell outside the joint limits (the filter then keeps its cloud).
+  every predicted particle was invalid (outside the shoulder validity; the joint stops keep
+  particles inside the fixed limits); the filter then keeps its postures and stops the cloud.
 """
 
 
@@ -92,7 +93,10 @@ def markdown(results: dict, tuning: dict | None = None) -> str:
            f"{n['angular_velocity']:.2f} rad/s; particle filter {s['pf']['n_particles']} "
            f"particles, acceleration noise (trunk, arm) {s['pf']['accel_std']} rad/s^2, "
            f"direct q noise {s['pf']['q_std']} rad, trunk prior "
-           f"{s['pf']['prior_trunk_std_deg']:.0f} deg; Online-IK {s['online_ik']['n_restarts']}"
+           f"{s['pf']['prior_trunk_std_deg']:.0f} deg, restoring force toward the "
+           f"{s['pf'].get('rest_posture', 'neutral')} posture (stiffness "
+           f"{s['pf'].get('stiffness', 0)} /s^2, damping {s['pf'].get('damping', 0)} /s); "
+           f"Online-IK {s['online_ik']['n_restarts']}"
            f" starts, pull to the previous step (trunk, arm) "
            f"{s['online_ik']['regularization_std']} rad; Offline-TrajIK acceleration scale "
            f"{s['traj_ik']['accel_std']} rad/s^2. "

@@ -15,6 +15,7 @@ from tqdm import tqdm  # noqa: E402
 
 import dula_jax  # noqa: E402
 from estimation import (  # noqa: E402
+    WORKING_POSTURE,
     GripObservation,
     ObservationNoise,
     OnlineIKConfig,
@@ -71,15 +72,26 @@ def _per_joint(pair) -> np.ndarray:
     return np.asarray([trunk] * 3 + [arm] * 7, np.float64)
 
 
+_REST_POSTURES = {"neutral": np.zeros(10), "working": WORKING_POSTURE}
+
+
 def configs(settings: dict):
     """The three estimators' configurations from a settings dict (see ``SETTINGS``)."""
     noise = _noise(settings)
     pf = settings["pf"]
     prior = np.asarray(ParticleFilterConfig().prior_std, np.float64).copy()
     prior[:3] = math.radians(pf["prior_trunk_std_deg"])
+    # Optional restoring force toward a rest posture (absent: the paper's constant velocity).
+    rest = pf.get("rest_posture", "neutral")
+    if rest not in _REST_POSTURES:
+        raise ValueError(f"settings['pf']['rest_posture'] must be one of "
+                         f"{sorted(_REST_POSTURES)}, got {rest!r}")
     pf_cfg = ParticleFilterConfig(n_particles=pf["n_particles"],
                                   accel_std=_per_joint(pf["accel_std"]),
-                                  q_std=_per_joint(pf["q_std"]), noise=noise, prior_std=prior)
+                                  q_std=_per_joint(pf["q_std"]), noise=noise, prior_std=prior,
+                                  prior_mean=_REST_POSTURES[rest],
+                                  stiffness=_per_joint(pf.get("stiffness", 0.0)),
+                                  damping=_per_joint(pf.get("damping", 0.0)))
     oik = settings["online_ik"]
     oik_cfg = OnlineIKConfig(n_restarts=oik["n_restarts"], noise=noise,
                              regularization_std=_per_joint(oik["regularization_std"]))
@@ -245,8 +257,20 @@ def run_tuning(data: Path, codes, base: dict, seed: int) -> dict:
                    "online_ik": {**base["online_ik"], "regularization_std": 1.0}}
     tight_noise = {**base, "noise": {"position": 0.01, "orientation": math.radians(10.0),
                                      "linear_velocity": 0.04, "angular_velocity": 0.33}}
-    grid = {"paper defaults": paper, "chosen": base, "chosen, trunk as free as the arm":
-            loose_trunk, "chosen, noise 10 mm / 10 deg": tight_noise}
+
+    def rest(posture, k, c, **pf):
+        return {**base, "pf": {**base["pf"], "rest_posture": posture, "stiffness": k,
+                               "damping": c, **pf}}
+
+    grid = {"paper defaults": paper, "chosen": base,
+            "chosen without the restoring force (constant velocity)": rest("neutral", 0, 0),
+            "chosen, trunk as free as the arm": loose_trunk,
+            "chosen, noise 10 mm / 10 deg": tight_noise,
+            "chosen, restoring force k 0.3, c 1": rest("working", 0.3, 1.0),
+            "chosen, restoring force k 3, c 3": rest("working", 3, 3),
+            "chosen, arm acceleration noise 3": rest("working", 1, 2, accel_std=(0.1, 3.0)),
+            "chosen, restoring force toward the neutral posture (k 0.3, c 1)":
+                rest("neutral", 0.3, 1.0)}
     report = []
     key = jax.random.key(seed)
     for label, s in tqdm(grid.items(), desc="grid"):

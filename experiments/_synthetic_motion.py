@@ -29,6 +29,10 @@ DURATION = 10.0
 N_STEPS = int(round(DURATION * RATE_HZ))
 TASKS = ("line_x", "line_y", "circle", "blocks")
 _SETTLE_STEPS = 300  # steps to reach the first waypoint before recording
+# The simulated population's preferred postures: mean and spread per joint (rad). Estimators are
+# not given these; the study uses the mean only for a null-space reference.
+POPULATION_POSTURE = np.radians([8.0, 0.0, 0.0, 30.0, 15.0, 10.0, 85.0, 30.0, 5.0, 0.0])
+POPULATION_SPREAD = np.radians([6.0, 4.0, 6.0, 10.0, 10.0, 15.0, 12.0, 20.0, 10.0, 5.0])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,8 +56,7 @@ def make_participants(seed: int = 0, n: int = 8) -> list[Participant]:
     """``n`` participants with heights spread over 171 +- 21 cm (the paper's cohort)."""
     rng = np.random.default_rng(seed)
     heights = np.linspace(1.50, 1.92, n)[rng.permutation(n)]
-    base = np.radians([8.0, 0.0, 0.0, 30.0, 15.0, 10.0, 85.0, 30.0, 5.0, 0.0])
-    spread = np.radians([6.0, 4.0, 6.0, 10.0, 10.0, 15.0, 12.0, 20.0, 10.0, 5.0])
+    base, spread = POPULATION_POSTURE, POPULATION_SPREAD
     out = []
     for i in range(n):
         trunk_stiff = rng.uniform(3.0, 30.0)

@@ -100,7 +100,10 @@ def _estimation(out, lines, n_particles):
     params = person.params
     q_true, _, obs = simulate_trial(person, "circle", seed=1)
     obs = add_sensor_noise(obs, np.random.default_rng(2))
-    config = E.ParticleFilterConfig(n_particles=n_particles, accel_std=0.5,
+    # The filter with a restoring force toward a generic working posture (the synthetic study's
+    # "PF + rest posture"): the hand pose leaves the trunk and elbow swivel to the prior.
+    config = E.ParticleFilterConfig(n_particles=n_particles, prior_mean=E.WORKING_POSTURE,
+                                    stiffness=1.0, damping=2.0, accel_std=2.0,
                                     risk_fn=lambda q: dula_jax.score_joints(q, params).grand)
     t0 = time.perf_counter()
     _, post = E.run_particle_filter(jax.random.key(3), obs, params, config)
@@ -132,7 +135,8 @@ def _estimation(out, lines, n_particles):
     fig.savefig(out / "estimation.png", dpi=110)
     plt.close(fig)
     lines.append("")
-    lines.append(f"particle filter ({n_particles} particles) on a simulated circle task, "
+    lines.append(f"particle filter ({n_particles} particles, restoring force toward a working "
+                 f"posture) on a simulated circle task, "
                  f"{len(q_true) * DT:.0f} s at 100 Hz, observing the grip pose and twist only:")
     lines.append(f"  absolute deviation from the true angles: median {np.median(dev):.1f} deg, "
                  f"upper quartile {np.percentile(dev, 75):.1f} deg; "

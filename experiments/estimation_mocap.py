@@ -67,12 +67,15 @@ TRIALS = tuple(f"{task}{side}1" for task in "ACDF" for side in "RL")
 # the paper's uniform settings it drifted by 15-30 degrees and dragged the arm with it: the
 # hand pose leaves four DOFs (trunk and elbow swivel) unobserved. The observation noise is that
 # of the stylus stand-in against the model (on ADL001 the reference's grip frame is 13 degrees
-# and 7 mm from the hand-cluster frame, median), not of a haptic device's encoders.
+# and 7 mm from the hand-cluster frame, median), not of a haptic device's encoders. The filter's
+# restoring force toward the generic working posture (``estimation.WORKING_POSTURE``) took its
+# ADL001 median from 8.7 to 4.9 degrees; the grid in ``_mocap_run.run_tuning`` shows the rest.
 SETTINGS = {
     "noise": {"position": 0.03, "orientation": math.radians(20.0),
               "linear_velocity": 0.12, "angular_velocity": 0.1 * 20.0 / 3.0},
     "pf": {"n_particles": 2000, "accel_std": (0.1, 10.0), "q_std": (0.001, 0.01),
-           "prior_trunk_std_deg": 3.0},
+           "prior_trunk_std_deg": 3.0, "rest_posture": "working", "stiffness": 1.0,
+           "damping": 2.0},
     "online_ik": {"n_restarts": 4, "regularization_std": (0.005, 1.0)},
     "traj_ik": {"accel_std": 30.0},
 }

@@ -26,6 +26,7 @@ from tqdm import tqdm  # noqa: E402
 
 import dula_jax  # noqa: E402
 from estimation import (  # noqa: E402
+    WORKING_POSTURE,
     OnlineIKConfig,
     ParticleFilterConfig,
     TrajIKConfig,
@@ -35,18 +36,32 @@ from estimation import (  # noqa: E402
 )
 from kinematics import JOINT_NAMES, default_params  # noqa: E402
 
-from ._synthetic_motion import TASKS, add_sensor_noise, make_participants, simulate_trial  # noqa
+from ._null_space import nearest_to_rest  # noqa: E402
+from ._synthetic_motion import (  # noqa: E402
+    POPULATION_POSTURE,
+    TASKS,
+    add_sensor_noise,
+    make_participants,
+    simulate_trial,
+)
 
-METHODS = ("particle_filter", "online_ik", "offline_traj_ik")
-LABELS = {"particle_filter": "PF", "online_ik": "Online-IK", "offline_traj_ik": "Offline-TrajIK"}
+METHODS = ("particle_filter", "particle_filter_rest", "online_ik", "offline_traj_ik")
+LABELS = {"particle_filter": "PF", "particle_filter_rest": "PF + rest posture",
+          "online_ik": "Online-IK", "offline_traj_ik": "Offline-TrajIK"}
 OUT = Path(__file__).resolve().parent.parent / "results" / "estimation_study"
 _DEFAULT = default_params()
-# A generic seated working posture for the priors, from the RULA worksheet's lowest-scoring bands
-# (McAtamney & Corlett 1993): trunk upright, upper arm 20 degrees forward, elbow 80 degrees
-# (inside the 60-100 band), forearm and wrist neutral. The same for every participant; nothing of
-# the simulated participants' preferred postures goes into it.
-WORKING_POSTURE = np.radians([0.0, 0.0, 0.0, 20.0, 0.0, 0.0, 80.0, 0.0, 0.0, 0.0])
+# ``WORKING_POSTURE`` (estimation) is the same for every participant; nothing of the simulated
+# participants' preferred postures goes into it.
 PRIORS = {"neutral": np.zeros(10), "working": WORKING_POSTURE}
+# The filter with a restoring force toward the working posture (``ParticleFilterConfig``'s
+# ``stiffness`` and ``damping``). Chosen on the participants of ``--seed 1`` (a grid over
+# stiffness 0.5-10 /s^2, damping 1-6 /s, acceleration noise 0.5-5 rad/s^2); the reported study
+# uses ``--seed 0``, other people.
+REST_MODEL = {"stiffness": 1.0, "damping": 2.0, "accel_std": 2.0}
+# The null-space reference weighs every joint alike (degrees are degrees), as the filter's
+# restoring force does.
+_REST_SCALE = np.full(10, np.radians(20.0))
+_FLOOR_EVERY = 10  # frames between null-space reference solves
 
 
 def _rula_default_person(q):
@@ -59,22 +74,32 @@ def _rula_default_person(q):
 
 
 def run_estimators(key, obs, params, n_particles: int = 2000, n_restarts: int = 3,
-                   risk_fn=_rula_default_person, prior_mean=None, accel_std: float = 3.0) -> dict:
-    """The three estimators on one trajectory; q (n_steps, 10) per method, plus PF extras.
+                   risk_fn=_rula_default_person, prior_mean=None, accel_std: float = 0.5,
+                   rest_model: dict | None = None) -> dict:
+    """The four estimators on one trajectory; q (n_steps, 10) per method, plus PF extras.
 
-    Returns a dict: ``"particle_filter"``, ``"online_ik"``, ``"offline_traj_ik"`` -> q arrays,
-    ``"pf_output"`` -> the ``ParticleFilterOutput``, ``"seconds"`` -> wall time per method.
-    ``prior_mean`` (10,) is the PF's prior mean and Online-IK's first start (default neutral).
+    Returns a dict: one q array per name in ``METHODS``, ``"pf_output"`` and
+    ``"pf_rest_output"`` -> the two filters' ``ParticleFilterOutput``, ``"seconds"`` -> wall
+    time per method. ``prior_mean`` (10,) is the paper filter's prior mean and Online-IK's first
+    start (default neutral); the rest-posture filter uses ``WORKING_POSTURE`` and
+    ``rest_model`` (default ``REST_MODEL``).
     """
     prior = np.zeros(10) if prior_mean is None else np.asarray(prior_mean, float)
+    rest = REST_MODEL if rest_model is None else rest_model
     k_pf, k_ik = jax.random.split(key)
     secs = {}
-    t = time.perf_counter()
-    _, out = run_particle_filter(k_pf, obs, params,
-                                 ParticleFilterConfig(n_particles=n_particles, risk_fn=risk_fn,
-                                                      prior_mean=prior, accel_std=accel_std))
-    out.mean.block_until_ready()
-    secs["particle_filter"] = time.perf_counter() - t
+    configs = {
+        "particle_filter": ParticleFilterConfig(n_particles=n_particles, risk_fn=risk_fn,
+                                                prior_mean=prior, accel_std=accel_std),
+        "particle_filter_rest": ParticleFilterConfig(n_particles=n_particles, risk_fn=risk_fn,
+                                                     prior_mean=WORKING_POSTURE, **rest),
+    }
+    outs = {}
+    for name, cfg in configs.items():
+        t = time.perf_counter()
+        _, outs[name] = run_particle_filter(k_pf, obs, params, cfg)
+        outs[name].mean.block_until_ready()
+        secs[name] = time.perf_counter() - t
     t = time.perf_counter()
     oik = online_ik(k_ik, obs, params, OnlineIKConfig(n_restarts=n_restarts, initial_q=prior))
     oik.q.block_until_ready()
@@ -83,8 +108,11 @@ def run_estimators(key, obs, params, n_particles: int = 2000, n_restarts: int = 
     tik = offline_traj_ik(obs, params, oik, TrajIKConfig())
     tik.q.block_until_ready()
     secs["offline_traj_ik"] = time.perf_counter() - t
-    return {"particle_filter": np.asarray(out.mean), "online_ik": np.asarray(oik.q),
-            "offline_traj_ik": np.asarray(tik.q), "pf_output": out, "seconds": secs}
+    return {"particle_filter": np.asarray(outs["particle_filter"].mean),
+            "particle_filter_rest": np.asarray(outs["particle_filter_rest"].mean),
+            "online_ik": np.asarray(oik.q), "offline_traj_ik": np.asarray(tik.q),
+            "pf_output": outs["particle_filter"], "pf_rest_output": outs["particle_filter_rest"],
+            "seconds": secs}
 
 
 def _max_rula(q, params) -> int:
@@ -118,6 +146,8 @@ def main(argv=None) -> int:
         participants, tasks, n_particles = participants[:2], TASKS[::2], 500
     trials = [(p, t) for p in participants for t in tasks]
     devs = {m: [] for m in METHODS}
+    floors = {"rest": [], "population": [], "own": []}
+    covered = {"particle_filter": [], "particle_filter_rest": []}  # |error| <= 2 posterior sd
     rows = []
     key = jax.random.key(args.seed)
     t0 = time.perf_counter()
@@ -134,9 +164,19 @@ def main(argv=None) -> int:
             devs[m].append(d)
             row[f"max_rula_{m}"] = _max_rula(est[m], person.params)
             row[f"median_deg_{m}"] = float(np.median(d))
-        hist = np.asarray(est["pf_output"].risk_histogram)
-        row["pf_risk_p_above_2"] = float(np.max(hist[:, 2:].sum(axis=1)))
-        row["pf_min_ess"] = float(np.min(np.asarray(est["pf_output"].ess)))
+        for tag, out in (("pf", est["pf_output"]), ("pf_rest", est["pf_rest_output"])):
+            hist = np.asarray(out.risk_histogram)
+            row[f"{tag}_risk_p_above_2"] = float(np.max(hist[:, 2:].sum(axis=1)))
+            row[f"{tag}_min_ess"] = float(np.min(np.asarray(out.ess)))
+            row[f"{tag}_skipped_steps"] = int(np.sum(np.asarray(out.degenerate)))
+        for m, out in (("particle_filter", est["pf_output"]),
+                       ("particle_filter_rest", est["pf_rest_output"])):
+            covered[m].append(np.abs(est[m] - q) <= 2.0 * np.asarray(out.std))
+        frames = q[::_FLOOR_EVERY]
+        for tag, rest in (("rest", WORKING_POSTURE), ("population", POPULATION_POSTURE),
+                          ("own", person.q_pref)):
+            near = nearest_to_rest(frames, person.params, rest, _REST_SCALE)
+            floors[tag].append(np.degrees(np.abs(near - frames)))
         rows.append(row)
     elapsed = time.perf_counter() - t0
 
@@ -154,33 +194,56 @@ def main(argv=None) -> int:
             "same_score": sum(r["max_rula_true"] == r[f"max_rula_{m}"] for r in rows),
         }
         summary[m] = {"overall": _stats(d), "per_joint": per_joint, "max_rula": agree}
+        if m in covered:  # how often the truth is within 2 posterior sd (0.95 if calibrated)
+            summary[m]["coverage_2sd"] = float(np.mean(np.concatenate(covered[m])))
+    null_space = {tag: {"overall": _stats(np.concatenate(v)),
+                        "per_joint": {name: _stats(np.concatenate(v)[:, j])
+                                      for j, name in enumerate(JOINT_NAMES)}}
+                  for tag, v in floors.items()}
     results = {"settings": {"participants": len(participants), "tasks": list(tasks),
                             "n_particles": n_particles, "rate_hz": 100.0, "seed": args.seed,
                             "quick": args.quick, "seconds": elapsed, "prior": args.prior,
-                            "accel_std": args.accel_std},
-               "summary": summary, "trials": rows}
+                            "accel_std": args.accel_std, "rest_model": REST_MODEL,
+                            "rest_posture_deg": np.degrees(WORKING_POSTURE).tolist()},
+               "summary": summary, "null_space_reference": null_space, "trials": rows}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.json").write_text(json.dumps(results, indent=1))
     (args.out / "results.md").write_text(_markdown(results))
-    _plots(devs, rows, args.out)
+    _plots(devs, rows, args.out, floors["rest"])
     print(_markdown(results).split("\n## Trials")[0])
     return 0
 
 
 def _markdown(res) -> str:
     s = res["summary"]
+    st = res["settings"]
+    rm = st["rest_model"]
+    ns = res["null_space_reference"]
     lines = ["# Synthetic posture-estimation study", "",
-             f"{res['settings']['participants']} participants x {len(res['settings']['tasks'])} "
-             f"tasks, 100 Hz, {res['settings']['n_particles']} particles, "
-             f"{res['settings']['seconds']:.0f} s.", "",
+             f"{st['participants']} participants x {len(st['tasks'])} tasks (seed {st['seed']}), "
+             f"100 Hz, {st['n_particles']} particles, {st['seconds']:.0f} s.", "",
+             f"- **PF**: the paper's filter, constant velocity, acceleration noise "
+             f"{st['accel_std']} rad/s^2, prior around the {st['prior']} posture.",
+             f"- **PF + rest posture**: the same filter with a restoring force toward a generic "
+             f"working posture ({', '.join(f'{v:.0f}' for v in st['rest_posture_deg'])} deg), "
+             f"stiffness {rm['stiffness']} /s^2, damping {rm['damping']} /s, acceleration noise "
+             f"{rm['accel_std']} rad/s^2 (chosen on the participants of seed 1).",
+             "- **Online-IK**, **Offline-TrajIK**: the paper's least-squares baselines.",
+             "- **Null-space reference** (not an estimator): per frame, the posture nearest a "
+             "rest posture that reproduces the true, noise-free grip pose exactly. With the "
+             "generic working posture it is what a hand-only estimator with that assumption "
+             "reaches with perfect data; with each participant's own preferred posture, what "
+             "even knowing the person's habits leaves open; with the simulated population's "
+             "mean preferred posture, what the best single generic assumption would give.", "",
              "## Absolute deviation from the true joint angles (degrees): median / upper quartile",
-             "", "| joint | " + " | ".join(LABELS[m] for m in METHODS) + " |",
-             "|---|" + "---|" * len(METHODS)]
+             "", "| joint | " + " | ".join(LABELS[m] for m in METHODS)
+             + " | reference, working posture | reference, population mean | reference, own "
+             "posture |", "|---|" + "---|" * (len(METHODS) + 3)]
     for name in (*JOINT_NAMES, "overall"):
         cells = []
-        for m in METHODS:
-            st = s[m]["overall"] if name == "overall" else s[m]["per_joint"][name]
-            cells.append(f"{st['median_deg']:.1f} / {st['upper_quartile_deg']:.1f}")
+        for block in [s[m] for m in METHODS] + [ns["rest"], ns["population"], ns["own"]]:
+            x = block["overall"] if name == "overall" else block["per_joint"][name]
+            cells.append(f"{x['median_deg']:.1f} / {x['upper_quartile_deg']:.1f}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += ["", "## Max RULA per trial vs the truth", "",
               "| method | true > 2 identified | same band | same score |", "|---|---|---|---|"]
@@ -188,38 +251,46 @@ def _markdown(res) -> str:
         a = s[m]["max_rula"]
         lines.append(f"| {LABELS[m]} | {a['identified_above_2']}/{a['true_above_2']} | "
                      f"{a['same_band']}/{a['trials']} | {a['same_score']}/{a['trials']} |")
-    lines += ["", "## Trials", "", "| participant | task | true | PF | Online-IK | TrajIK | "
-              "PF median dev (deg) |", "|---|---|---|---|---|---|---|"]
+    lines += ["", "Share of (frame, joint) pairs whose true angle lies within 2 posterior standard "
+              "deviations of the filter's mean (0.95 for a calibrated Gaussian posterior): "
+              + ", ".join(f"{LABELS[m]} {s[m]['coverage_2sd']:.2f}" for m in METHODS
+                          if "coverage_2sd" in s[m]) + "."]
+    lines += ["", "## Trials", "", "| participant | task | true | "
+              + " | ".join(LABELS[m] for m in METHODS)
+              + " | PF + rest median dev (deg) |", "|---|---|---|" + "---|" * (len(METHODS) + 1)]
     for r in res["trials"]:
         lines.append(f"| {r['participant']} | {r['task']} | {r['max_rula_true']} | "
-                     f"{r['max_rula_particle_filter']} | {r['max_rula_online_ik']} | "
-                     f"{r['max_rula_offline_traj_ik']} | {r['median_deg_particle_filter']:.1f} |")
+                     + " | ".join(str(r[f"max_rula_{m}"]) for m in METHODS)
+                     + f" | {r['median_deg_particle_filter_rest']:.1f} |")
     return "\n".join(lines) + "\n"
 
 
-def _plots(devs, rows, out: Path) -> None:
+def _plots(devs, rows, out: Path, floor=None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(12, 4.5))
-    width = 0.26
-    for k, m in enumerate(METHODS):
-        d = np.concatenate(devs[m])
+    series = [(LABELS[m], devs[m], f"C{k}") for k, m in enumerate(METHODS)]
+    if floor is not None:
+        series.append(("null-space reference (working posture)", floor, "0.75"))
+    fig, ax = plt.subplots(figsize=(13, 4.5))
+    width = 0.8 / len(series)
+    for k, (label, dev, color) in enumerate(series):
+        d = np.concatenate(dev)
         data = [d[:, j] for j in range(len(JOINT_NAMES))] + [d.reshape(-1)]
-        pos = np.arange(len(data)) + (k - 1) * width
+        pos = np.arange(len(data)) + (k - (len(series) - 1) / 2) * width
         bp = ax.boxplot(data, positions=pos, widths=width * 0.9, showfliers=False,
                         patch_artist=True)
         for patch in bp["boxes"]:
-            patch.set_facecolor(f"C{k}")
-        ax.plot([], [], color=f"C{k}", lw=6, label=LABELS[m])
+            patch.set_facecolor(color)
+        ax.plot([], [], color=color, lw=6, label=label)
     ax.set_xticks(np.arange(len(JOINT_NAMES) + 1))
     ax.set_xticklabels([*JOINT_NAMES, "overall"], rotation=30, ha="right")
     ax.set_ylabel("absolute deviation (deg)")
     ax.axhline(5, color="k", lw=0.5, ls="--")
     ax.axhline(15, color="k", lw=0.5, ls=":")
-    ax.legend()
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "deviation_boxplot.png", dpi=110)
     plt.close(fig)
@@ -228,7 +299,7 @@ def _plots(devs, rows, out: Path) -> None:
     x = np.arange(len(rows))
     ax.plot(x, [r["max_rula_true"] for r in rows], "ks", label="truth", ms=8, mfc="none")
     for k, m in enumerate(METHODS):
-        ax.plot(x + (k - 1) * 0.15, [r[f"max_rula_{m}"] for r in rows], "o", color=f"C{k}",
+        ax.plot(x + (k - 1.5) * 0.15, [r[f"max_rula_{m}"] for r in rows], "o", color=f"C{k}",
                 label=LABELS[m], ms=4)
     ax.set_xticks(x)
     ax.set_xticklabels([f"{r['participant']}-{r['task'][:4]}" for r in rows], rotation=90,

@@ -51,8 +51,12 @@ def test_nan_rows_components_and_bursts_stay_finite():
 def test_every_particle_invalid_is_flagged_not_nan():
     params = default_params()
     obs = _observations(params)
-    # Direct posture noise of 10 rad per step throws every particle out of the joint limits.
-    cfg = ParticleFilterConfig(n_particles=N_PARTICLES, q_std=10.0)
+    # A tight prior at 170 degrees of abduction with 60 degrees of internal rotation keeps every
+    # particle outside the shoulder validity (the joint stops keep them inside the box limits).
+    bad = Q.copy()
+    bad[4], bad[5] = np.radians(170.0), np.radians(60.0)
+    cfg = ParticleFilterConfig(n_particles=N_PARTICLES, prior_mean=bad,
+                               prior_std=np.full(10, 1e-3), accel_std=0.1, q_std=1e-4)
     state, out = run_particle_filter(jax.random.key(2), obs, params, cfg)
     assert _all_finite(out) and _all_finite(state.q)
     assert bool(np.all(np.asarray(out.degenerate)))

@@ -4,8 +4,12 @@ the truth.
 With 6 observed degrees of freedom and 10 joints, a static posture is only identified up to the
 4-dimensional null space (trunk and elbow swivel), so "recovered" means: the MAP particle puts the
 grip where it was observed and the posture stays within the null space's reach of the truth
-(25 degrees per joint here). The cloud's own spread is not a calibrated bound along the null
-space: a few hundred particles collapse onto one branch of it (particle impoverishment).
+(25 degrees per joint here).
+
+The joint-space part needs the restoring force toward a rest posture (``stiffness``,
+``damping``): under the paper's constant-velocity model nothing holds the cloud along the null
+space and it random-walks away (3 of 16 keys within the bound after 0.6 s, 0 of 16 after 3 s);
+with the force toward the generic ``WORKING_POSTURE``, 15 of 16 keys are after 3 s.
 """
 
 import math
@@ -13,9 +17,9 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
 from estimation import (
+    WORKING_POSTURE,
     ObservationNoise,
     ParticleFilterConfig,
     run_particle_filter,
@@ -27,18 +31,21 @@ N_PARTICLES, N_STEPS = 512, 60
 Q_TRUE = np.radians([4.0, -2.0, 3.0, 35.0, 10.0, 15.0, 75.0, 10.0, 5.0, 3.0])
 
 
-def _run(rng, key):
+REST = dict(prior_mean=WORKING_POSTURE, stiffness=1.0, damping=2.0, accel_std=2.0)
+
+
+def _run(rng, key, n_steps=N_STEPS, **config):
     params = default_params()
-    qs = jnp.tile(jnp.asarray(Q_TRUE), (N_STEPS, 1))
+    qs = jnp.tile(jnp.asarray(Q_TRUE), (n_steps, 1))
     obs = simulate_observations(qs, jnp.zeros_like(qs), 0.01, params)
     obs = type(obs)(
-        position=obs.position + 0.001 * rng.normal(size=(N_STEPS, 3)),
+        position=obs.position + 0.001 * rng.normal(size=(n_steps, 3)),
         rotation=obs.rotation,
-        linear_velocity=obs.linear_velocity + 0.01 * rng.normal(size=(N_STEPS, 3)),
-        angular_velocity=obs.angular_velocity + 0.05 * rng.normal(size=(N_STEPS, 3)),
+        linear_velocity=obs.linear_velocity + 0.01 * rng.normal(size=(n_steps, 3)),
+        angular_velocity=obs.angular_velocity + 0.05 * rng.normal(size=(n_steps, 3)),
         dt=obs.dt,
     )
-    cfg = ParticleFilterConfig(n_particles=N_PARTICLES, noise=ObservationNoise())
+    cfg = ParticleFilterConfig(n_particles=N_PARTICLES, noise=ObservationNoise(), **config)
     _, out = run_particle_filter(jax.random.key(key), obs, params, cfg)
     return params, out
 
@@ -58,12 +65,9 @@ def test_static_grip_pose_is_recovered_for_every_key(rng):
         assert np.all(np.isfinite(np.asarray(out.ess))) and float(out.ess[-1]) >= 1.0, key
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "known defect: joint-space recovery along the 4-D null space is unreliable; with 512 "
-    "particles the MAP orientation and the per-joint bound held for 3 of 16 keys"))
-def test_static_posture_is_recovered_in_joint_space_for_every_key(rng):
+def test_static_posture_is_recovered_in_joint_space_with_a_rest_posture(rng):
     for key in KEYS:
-        params, out = _run(rng, key)
+        params, out = _run(rng, key, n_steps=300, **REST)
         p_map, r_map = hand_pose(out.map[-1], params)
         _, r_true = hand_pose(jnp.asarray(Q_TRUE), params)
         cos = (float(jnp.trace(r_map.T @ r_true)) - 1.0) / 2.0
