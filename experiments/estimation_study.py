@@ -1,6 +1,6 @@
 """Synthetic posture-estimation study (paper Sec. V-A/VI-A): PF vs Online-IK vs Offline-TrajIK.
 
-``python -m experiments.estimation_study [--quick] [--particles N] [--seed S]``
+``python -m experiments.estimation_study [--quick] [--particles N] [--seed S] [--tune]``
 
 8 simulated participants x 4 tasks (``_synthetic_motion``), observed at 100 Hz with encoder-like
 noise and dropouts. Writes ``results/estimation_study/{results.json, results.md,
@@ -54,9 +54,9 @@ _DEFAULT = default_params()
 # participants' preferred postures goes into it.
 PRIORS = {"neutral": np.zeros(10), "working": WORKING_POSTURE}
 # The filter with a restoring force toward the working posture (``ParticleFilterConfig``'s
-# ``stiffness`` and ``damping``). Chosen on the participants of ``--seed 1`` (a grid over
-# stiffness 0.5-10 /s^2, damping 1-6 /s, acceleration noise 0.5-5 rad/s^2); the reported study
-# uses ``--seed 0``, other people.
+# ``stiffness`` and ``damping``). Chosen by ``--tune`` on the participants of seed 1 (``TUNE_GRID``,
+# ``tuning.md``: the lowest median + upper quartile, 7.4 + 13.8 deg); the reported study uses
+# seed 0, other people.
 REST_MODEL = {"stiffness": 1.0, "damping": 2.0, "accel_std": 2.0}
 # The null-space reference weighs every joint alike (degrees are degrees), as the filter's
 # restoring force does.
@@ -129,6 +129,59 @@ def _stats(dev_deg: np.ndarray) -> dict:
             "upper_quartile_deg": float(np.percentile(dev_deg, 75))}
 
 
+TUNE_SEED = 1  # the tuning participants; the reported study uses other seeds (default 0)
+TUNE_GRID = (  # (stiffness /s^2, damping /s, acceleration noise rad/s^2) of the PF + rest posture
+    (0.0, 0.0, 0.5), (1.0, 2.0, 0.5), (4.0, 4.0, 0.5), (10.0, 6.0, 0.5), (0.5, 1.0, 0.5),
+    (1.0, 2.0, 1.0), (1.0, 2.0, 2.0), (1.0, 2.0, 3.0), (1.0, 2.0, 5.0), (2.0, 2.0, 3.0),
+    (1.0, 4.0, 3.0), (0.5, 1.0, 2.0), (2.0, 4.0, 1.0),
+)
+
+
+def _tune_score(row: dict) -> float:
+    """What ``--tune`` ranks by: median plus upper quartile of the overall deviation (deg)."""
+    return row["median_deg"] + row["upper_quartile_deg"]
+
+
+def tune(out: Path, n_particles: int = 2000) -> dict:
+    """The PF + rest posture over ``TUNE_GRID`` on the participants of ``TUNE_SEED``.
+
+    Writes ``tuning.json`` and ``tuning.md`` under ``out`` after every setting, so an interrupted
+    run keeps what it finished.
+    """
+    participants = make_participants(TUNE_SEED)
+    trials = []
+    for i, (person, task) in enumerate([(p, t) for p in participants for t in TASKS]):
+        q, _, obs = simulate_trial(person, task, seed=1000 * TUNE_SEED + i)
+        trials.append((person, q, add_sensor_noise(obs, np.random.default_rng(i))))
+    key = jax.random.key(TUNE_SEED)
+    rows = []
+    out.mkdir(parents=True, exist_ok=True)
+    for k, c, accel in tqdm(TUNE_GRID, desc="settings"):
+        cfg = ParticleFilterConfig(n_particles=n_particles, prior_mean=WORKING_POSTURE,
+                                   stiffness=k, damping=c, accel_std=accel)
+        devs = []
+        for i, (person, q, obs) in enumerate(trials):
+            _, post = run_particle_filter(jax.random.fold_in(key, i), obs, person.params, cfg)
+            devs.append(np.degrees(np.abs(np.asarray(post.mean) - q)))
+        rows.append({"stiffness": k, "damping": c, "accel_std": accel,
+                     **_stats(np.concatenate(devs))})
+        report = {"seed": TUNE_SEED, "n_particles": n_particles, "trials": len(trials),
+                  "rest_posture_deg": np.degrees(WORKING_POSTURE).tolist(), "grid": rows}
+        (out / "tuning.json").write_text(json.dumps(report, indent=1))
+        lines = ["# PF + rest posture: settings grid on the tuning participants", "",
+                 f"Seed {TUNE_SEED} (8 participants x 4 tasks, not the reported study's), "
+                 f"{n_particles} particles; overall absolute deviation from the truth.", "",
+                 "| stiffness (/s^2) | damping (/s) | acceleration noise (rad/s^2) | "
+                 "median (deg) | upper quartile (deg) |", "|---:|---:|---:|---:|---:|"]
+        lines += [f"| {r['stiffness']} | {r['damping']} | {r['accel_std']} | "
+                  f"{r['median_deg']:.2f} | {r['upper_quartile_deg']:.2f} |" for r in rows]
+        best = min(rows, key=_tune_score)
+        lines += ["", f"Lowest median + upper quartile so far: stiffness {best['stiffness']}, "
+                  f"damping {best['damping']}, acceleration noise {best['accel_std']}."]
+        (out / "tuning.md").write_text("\n".join(lines) + "\n")
+    return report
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m experiments.estimation_study")
     ap.add_argument("--quick", action="store_true", help="2 participants x 2 tasks, 500 particles")
@@ -138,7 +191,15 @@ def main(argv=None) -> int:
     ap.add_argument("--prior", choices=sorted(PRIORS), default="neutral",
                     help="prior posture of the PF and Online-IK's first start")
     ap.add_argument("--accel-std", type=float, default=0.5, help="PF acceleration noise, rad/s^2")
+    ap.add_argument("--tune", action="store_true",
+                    help=f"the PF + rest posture's settings grid on the participants of seed "
+                         f"{TUNE_SEED} -> tuning.json / tuning.md (about 12 min)")
     args = ap.parse_args(argv)
+    if args.tune:
+        report = tune(args.out, args.particles)
+        best = min(report["grid"], key=_tune_score)
+        print(f"best (lowest median + upper quartile): {best}; wrote {args.out / 'tuning.md'}")
+        return 0
     participants = make_participants(args.seed)
     tasks = TASKS
     n_particles = args.particles
