@@ -6,8 +6,9 @@ dogleg with rectangular trust regions, which the tests use as the reference.
 
 - **Online-IK**: at each step, ``q_t`` minimises the pose-and-velocity residual with
   ``qdot_t = (q_t - q_{t-1}) / dt`` (zero at the first step, the person starts static), plus a
-  weak pull toward the previous solution (``regularization_std``) and a soft shoulder-validity
-  term, inside the joint limits. Started from the previous solution and ``n_restarts - 1``
+  weak pull toward the previous solution (``regularization_std``), an optional pull toward a
+  rest posture (``rest_std``, off by default) and a soft shoulder-validity term, inside the
+  joint limits. Started from the previous solution and ``n_restarts - 1``
   perturbed copies ("boosted"); the lowest cost wins.
 - **Offline-TrajIK**: the whole trajectory ``[q_t, qdot_t]`` as one bounded least-squares problem,
   the paper's Eq. 2: the observation residual per step plus the constant-velocity motion model
@@ -25,6 +26,7 @@ import math
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 from jaxtyping import Array, Float
 
@@ -50,6 +52,11 @@ class OnlineIKConfig:
         regularization_std: scale (rad) of the pull toward the previous solution, ().
         restart_std: standard deviation (rad) of the restart perturbations, ().
         initial_q: the posture the first step starts from (rad), (10,); neutral by default.
+        rest_posture: posture of the optional pull toward a rest posture (rad), (10,).
+        rest_std: scale (rad) of that pull, () or (10,); infinite by default (no pull, the
+            paper's Online-IK). The hand pose leaves 4 of the 10 DOFs open (trunk, elbow
+            swivel); a finite value picks, among the postures that fit, one near the rest
+            posture (the IK counterpart of ``ParticleFilterConfig.stiffness``).
     """
 
     n_restarts: int = dataclasses.field(default=4, metadata=_static)
@@ -58,6 +65,8 @@ class OnlineIKConfig:
     regularization_std: ArrayLike = 1.0
     restart_std: ArrayLike = 0.2
     initial_q: ArrayLike = dataclasses.field(default_factory=lambda: jnp.zeros(N_JOINTS))
+    rest_posture: ArrayLike = dataclasses.field(default_factory=lambda: jnp.zeros(N_JOINTS))
+    rest_std: ArrayLike = math.inf
 
 
 @jax.tree_util.register_dataclass
@@ -104,8 +113,9 @@ def _shoulder_residual(q):
 def online_ik_residual(
     q: Float[Array, "10"], q_prev: Float[Array, "10"], first: Array, obs: GripObservation,
     params: HumanParams, config: OnlineIKConfig,
-) -> Float[Array, "29"]:
-    """Online-IK residual of one step, (29,): observation (18), shoulder (1), pull (10).
+) -> Float[Array, "39"]:
+    """Online-IK residual of one step, (39,): observation (18), shoulder (1), pull toward the
+    previous solution (10), pull toward the rest posture (10, zero with ``rest_std`` infinite).
 
     ``first`` (bool ()) says this is the first step, where ``qdot_t`` is taken as zero.
     """
@@ -113,7 +123,8 @@ def online_ik_residual(
     qdot = jnp.where(first, jnp.zeros_like(q), (q - q_prev) / dt)
     r_obs, _ = whitened_residual(q, qdot, obs, params, config.noise)
     pull = (q - q_prev) / jnp.asarray(config.regularization_std, q.dtype)
-    return jnp.concatenate([r_obs, _shoulder_residual(q), pull])
+    rest = (q - jnp.asarray(config.rest_posture, q.dtype)) / jnp.asarray(config.rest_std, q.dtype)
+    return jnp.concatenate([r_obs, _shoulder_residual(q), pull, rest])
 
 
 def online_ik_step(
@@ -177,6 +188,12 @@ def online_ik(
     q0 = jnp.asarray(config.initial_q, dtype)
     if q0.shape != (N_JOINTS,):
         raise ValueError(f"config.initial_q must have shape ({N_JOINTS},), got {q0.shape}")
+    if np.shape(config.rest_posture) != (N_JOINTS,):
+        raise ValueError(f"config.rest_posture must have shape ({N_JOINTS},), "
+                         f"got {np.shape(config.rest_posture)}")
+    if np.shape(config.rest_std) not in ((), (N_JOINTS,)):
+        raise ValueError(f"config.rest_std must be a scalar or ({N_JOINTS},), "
+                         f"got {np.shape(config.rest_std)}")
     n = observations.n_steps
     keys = jax.random.split(key, n)
     firsts = jnp.arange(n) == 0

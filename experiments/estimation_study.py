@@ -45,9 +45,11 @@ from ._synthetic_motion import (  # noqa: E402
     simulate_trial,
 )
 
-METHODS = ("particle_filter", "particle_filter_rest", "online_ik", "offline_traj_ik")
+METHODS = ("particle_filter", "particle_filter_rest", "online_ik", "online_ik_rest",
+           "offline_traj_ik")
 LABELS = {"particle_filter": "PF", "particle_filter_rest": "PF + rest posture",
-          "online_ik": "Online-IK", "offline_traj_ik": "Offline-TrajIK"}
+          "online_ik": "Online-IK", "online_ik_rest": "Online-IK + rest posture",
+          "offline_traj_ik": "Offline-TrajIK"}
 OUT = Path(__file__).resolve().parent.parent / "results" / "estimation_study"
 _DEFAULT = default_params()
 # ``WORKING_POSTURE`` (estimation) is the same for every participant; nothing of the simulated
@@ -59,7 +61,7 @@ PRIORS = {"neutral": np.zeros(10), "working": WORKING_POSTURE}
 # seed 0, other people.
 REST_MODEL = {"stiffness": 1.0, "damping": 2.0, "accel_std": 2.0}
 # The null-space reference weighs every joint alike (degrees are degrees), as the filter's
-# restoring force does.
+# restoring force does; Online-IK + rest posture uses the same scale (set, not tuned).
 _REST_SCALE = np.full(10, np.radians(20.0))
 _FLOOR_EVERY = 10  # frames between null-space reference solves
 
@@ -76,13 +78,14 @@ def _rula_default_person(q):
 def run_estimators(key, obs, params, n_particles: int = 2000, n_restarts: int = 3,
                    risk_fn=_rula_default_person, prior_mean=None, accel_std: float = 0.5,
                    rest_model: dict | None = None) -> dict:
-    """The four estimators on one trajectory; q (n_steps, 10) per method, plus PF extras.
+    """The five estimators on one trajectory; q (n_steps, 10) per method, plus PF extras.
 
     Returns a dict: one q array per name in ``METHODS``, ``"pf_output"`` and
     ``"pf_rest_output"`` -> the two filters' ``ParticleFilterOutput``, ``"seconds"`` -> wall
     time per method. ``prior_mean`` (10,) is the paper filter's prior mean and Online-IK's first
     start (default neutral); the rest-posture filter uses ``WORKING_POSTURE`` and
-    ``rest_model`` (default ``REST_MODEL``).
+    ``rest_model`` (default ``REST_MODEL``), Online-IK + rest posture a pull toward
+    ``WORKING_POSTURE`` with scale ``_REST_SCALE``.
     """
     prior = np.zeros(10) if prior_mean is None else np.asarray(prior_mean, float)
     rest = REST_MODEL if rest_model is None else rest_model
@@ -105,12 +108,19 @@ def run_estimators(key, obs, params, n_particles: int = 2000, n_restarts: int = 
     oik.q.block_until_ready()
     secs["online_ik"] = time.perf_counter() - t
     t = time.perf_counter()
+    oik_rest = online_ik(k_ik, obs, params, OnlineIKConfig(
+        n_restarts=n_restarts, initial_q=WORKING_POSTURE, rest_posture=WORKING_POSTURE,
+        rest_std=_REST_SCALE))
+    oik_rest.q.block_until_ready()
+    secs["online_ik_rest"] = time.perf_counter() - t
+    t = time.perf_counter()
     tik = offline_traj_ik(obs, params, oik, TrajIKConfig())
     tik.q.block_until_ready()
     secs["offline_traj_ik"] = time.perf_counter() - t
     return {"particle_filter": np.asarray(outs["particle_filter"].mean),
             "particle_filter_rest": np.asarray(outs["particle_filter_rest"].mean),
-            "online_ik": np.asarray(oik.q), "offline_traj_ik": np.asarray(tik.q),
+            "online_ik": np.asarray(oik.q), "online_ik_rest": np.asarray(oik_rest.q),
+            "offline_traj_ik": np.asarray(tik.q),
             "pf_output": outs["particle_filter"], "pf_rest_output": outs["particle_filter_rest"],
             "seconds": secs}
 
@@ -290,6 +300,8 @@ def _markdown(res) -> str:
              f"stiffness {rm['stiffness']} /s^2, damping {rm['damping']} /s, acceleration noise "
              f"{rm['accel_std']} rad/s^2 (chosen on the participants of seed 1).",
              "- **Online-IK**, **Offline-TrajIK**: the paper's least-squares baselines.",
+             "- **Online-IK + rest posture**: Online-IK with a pull toward the same working "
+             "posture (scale 20 deg per joint, set, not tuned): the prior without the filter.",
              "- **Null-space reference** (not an estimator): per frame, the posture nearest a "
              "rest posture that reproduces the true, noise-free grip pose exactly. With the "
              "generic working posture it is what a hand-only estimator with that assumption "
@@ -360,8 +372,8 @@ def _plots(devs, rows, out: Path, floor=None) -> None:
     x = np.arange(len(rows))
     ax.plot(x, [r["max_rula_true"] for r in rows], "ks", label="truth", ms=8, mfc="none")
     for k, m in enumerate(METHODS):
-        ax.plot(x + (k - 1.5) * 0.15, [r[f"max_rula_{m}"] for r in rows], "o", color=f"C{k}",
-                label=LABELS[m], ms=4)
+        ax.plot(x + (k - (len(METHODS) - 1) / 2) * 0.12, [r[f"max_rula_{m}"] for r in rows], "o",
+                color=f"C{k}", label=LABELS[m], ms=4)
     ax.set_xticks(x)
     ax.set_xticklabels([f"{r['participant']}-{r['task'][:4]}" for r in rows], rotation=90,
                        fontsize=7)

@@ -9,9 +9,11 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 import scipy.optimize
 
 from estimation import (
+    WORKING_POSTURE,
     IKTrajectory,
     LMSettings,
     OnlineIKConfig,
@@ -39,7 +41,8 @@ def _scipy(fun, x0, lo, hi):
         method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
 
 
-def test_online_ik_step_matches_scipy_on_an_out_of_reach_target():
+@pytest.mark.parametrize("rest_std", [math.inf, 0.3])
+def test_online_ik_step_matches_scipy_on_an_out_of_reach_target(rest_std):
     params = default_params()
     # The target's elbow is beyond its 150-degree limit, so the exact posture is out of bounds.
     q_target = Q_TRUE.copy()
@@ -47,7 +50,8 @@ def test_online_ik_step_matches_scipy_on_an_out_of_reach_target():
     obs = simulate_observations(jnp.asarray(q_target)[None], jnp.zeros((1, 10)), 0.01, params)
     obs = jax.tree.map(lambda x: x[0], obs)
     q_prev = jnp.asarray(Q_TRUE) + 0.05
-    cfg = OnlineIKConfig(n_restarts=1, regularization_std=0.5, lm=LMSettings(max_iter=200))
+    cfg = OnlineIKConfig(n_restarts=1, regularization_std=0.5, lm=LMSettings(max_iter=200),
+                         rest_posture=WORKING_POSTURE, rest_std=rest_std)
     first = jnp.asarray(True)  # pose only (qdot = 0 at a first step): a well-posed problem
     step = jax.jit(online_ik_step, compiler_options=no_fusion_emitters())
     ours = step(jax.random.key(0), q_prev, first, obs, params, cfg)

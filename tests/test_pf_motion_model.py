@@ -103,7 +103,7 @@ def test_joint_stop_holds_a_collapsed_cloud_at_the_limit():
     at_limit[6] = hi[6]
     obs = jax.tree.map(lambda x: x[0], simulate_observations(
         jnp.asarray(at_limit)[None], jnp.zeros((1, 10)), DT, params))
-    new, out = pf_update(jax.random.key(0), state, obs, params, cfg)
+    new, out = jax.jit(pf_update)(jax.random.key(0), state, obs, params, cfg)
     assert not bool(out.degenerate)
     assert_close(new.q[:, 6], np.full(n, hi[6]), atol=0.0)
     assert_close(new.qdot[:, 6], np.zeros(n), atol=0.0)
@@ -125,7 +125,7 @@ def test_skipped_step_keeps_postures_and_stops_the_cloud():
     moving = ParticleState(state.q, jnp.full_like(state.q, 0.5), state.log_weights)
     obs = jax.tree.map(lambda x: x[0], simulate_observations(
         jnp.asarray(bad)[None], jnp.zeros((1, 10)), DT, params))
-    new, out = pf_update(jax.random.key(1), moving, obs, params, cfg)
+    new, out = jax.jit(pf_update)(jax.random.key(1), moving, obs, params, cfg)
     assert bool(out.degenerate)
     assert_close(new.q, state.q, atol=0.0)
     assert_close(new.qdot, np.zeros_like(np.asarray(state.q)), atol=0.0)
