@@ -125,7 +125,10 @@ class ParticleFilterOutput:
         mean: weighted mean posture (rad), (10,).
         mean_qdot: weighted mean joint velocity (rad/s), (10,).
         map: the highest-weighted particle's posture (the cloud's MAP estimate) (rad), (10,).
-        std: weighted standard deviation per joint (rad), (10,).
+        std: weighted standard deviation per joint (rad), (10,). Not a calibrated bound: the
+            cloud collapses along the directions the hand pose leaves open, and in the
+            synthetic study the truth was within 2 std of the mean for 7% (23% with the
+            restoring force) of frame-joint pairs.
         ess: effective sample size before resampling, in [1, n_particles], ().
         risk_histogram: posterior probability of RULA grand score 1..7, (7,); zeros without
             ``risk_fn``.
