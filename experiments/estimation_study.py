@@ -307,7 +307,8 @@ def _markdown(res) -> str:
              "generic working posture it is what a hand-only estimator with that assumption "
              "reaches with perfect data; with each participant's own preferred posture, what "
              "even knowing the person's habits leaves open; with the simulated population's "
-             "mean preferred posture, what the best single generic assumption would give.", "",
+             "mean preferred posture, what a generic assumption that knows the population "
+             "would give.", "",
              "## Absolute deviation from the true joint angles (degrees): median / upper quartile",
              "", "| joint | " + " | ".join(LABELS[m] for m in METHODS)
              + " | reference, working posture | reference, population mean | reference, own "
