@@ -52,11 +52,17 @@ class Participant:
         return params_from_height(self.height)
 
 
-def make_participants(seed: int = 0, n: int = 8) -> list[Participant]:
-    """``n`` participants with heights spread over 171 +- 21 cm (the paper's cohort)."""
+def make_participants(seed: int = 0, n: int = 8, spread_scale: float = 1.0) -> list[Participant]:
+    """``n`` participants with heights spread over 171 +- 21 cm (the paper's cohort).
+
+    ``spread_scale`` scales how far the preferred postures spread around the population's mean
+    (1: ``POPULATION_SPREAD``), for sensitivity studies; the same seed draws the same people.
+    """
+    if not (np.isfinite(spread_scale) and spread_scale >= 0):
+        raise ValueError(f"spread_scale must be a finite number >= 0, got {spread_scale!r}")
     rng = np.random.default_rng(seed)
     heights = np.linspace(1.50, 1.92, n)[rng.permutation(n)]
-    base, spread = POPULATION_POSTURE, POPULATION_SPREAD
+    base, spread = POPULATION_POSTURE, spread_scale * POPULATION_SPREAD
     out = []
     for i in range(n):
         trunk_stiff = rng.uniform(3.0, 30.0)

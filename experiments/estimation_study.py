@@ -201,6 +201,8 @@ def main(argv=None) -> int:
     ap.add_argument("--prior", choices=sorted(PRIORS), default="neutral",
                     help="prior posture of the PF and Online-IK's first start")
     ap.add_argument("--accel-std", type=float, default=0.5, help="PF acceleration noise, rad/s^2")
+    ap.add_argument("--spread-scale", type=float, default=1.0,
+                    help="scale of the participants' preferred-posture spread (sensitivity)")
     ap.add_argument("--tune", action="store_true",
                     help=f"the PF + rest posture's settings grid on the participants of seed "
                          f"{TUNE_SEED} -> tuning.json / tuning.md (about 12 min)")
@@ -210,7 +212,7 @@ def main(argv=None) -> int:
         best = min(report["grid"], key=_tune_score)
         print(f"best (lowest median + upper quartile): {best}; wrote {args.out / 'tuning.md'}")
         return 0
-    participants = make_participants(args.seed)
+    participants = make_participants(args.seed, spread_scale=args.spread_scale)
     tasks = TASKS
     n_particles = args.particles
     if args.quick:
@@ -275,6 +277,7 @@ def main(argv=None) -> int:
                             "n_particles": n_particles, "rate_hz": 100.0, "seed": args.seed,
                             "quick": args.quick, "seconds": elapsed, "prior": args.prior,
                             "accel_std": args.accel_std, "rest_model": REST_MODEL,
+                            "spread_scale": args.spread_scale,
                             "rest_posture_deg": np.degrees(WORKING_POSTURE).tolist()},
                "summary": summary, "null_space_reference": null_space, "trials": rows}
     args.out.mkdir(parents=True, exist_ok=True)
@@ -291,8 +294,10 @@ def _markdown(res) -> str:
     rm = st["rest_model"]
     ns = res["null_space_reference"]
     lines = ["# Synthetic posture-estimation study", "",
-             f"{st['participants']} participants x {len(st['tasks'])} tasks (seed {st['seed']}), "
-             f"100 Hz, {st['n_particles']} particles, {st['seconds']:.0f} s.", "",
+             f"{st['participants']} participants x {len(st['tasks'])} tasks (seed {st['seed']}"
+             + (f", preferred-posture spread x {st['spread_scale']}"
+                if st.get("spread_scale", 1.0) != 1.0 else "")
+             + f"), 100 Hz, {st['n_particles']} particles, {st['seconds']:.0f} s.", "",
              f"- **PF**: the paper's filter, constant velocity, acceleration noise "
              f"{st['accel_std']} rad/s^2, prior around the {st['prior']} posture.",
              f"- **PF + rest posture**: the same filter with a restoring force toward a generic "
