@@ -26,14 +26,19 @@ import math
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jax.typing import ArrayLike
 from jaxtyping import Array, Float
 
 from kinematics import N_JOINTS, HumanParams, joint_limits, shoulder_validity_margin
 
 from ._lsq import LMSettings, LSQResult, _with_aux, bounded_lm, dense_linearization
-from ._observation import GripObservation, ObservationNoise, check_observation, whitened_residual
+from ._observation import (
+    GripObservation,
+    ObservationNoise,
+    check_joint_fields,
+    check_observation,
+    whitened_residual,
+)
 from ._xla import no_fusion_emitters
 
 _static = dict(static=True)
@@ -184,16 +189,8 @@ def online_ik(
     check_observation(observations, batched=True)
     if not isinstance(config.n_restarts, int) or config.n_restarts < 1:
         raise ValueError(f"config.n_restarts must be a positive int, got {config.n_restarts!r}")
-    dtype = jnp.asarray(params.upper_arm).dtype
-    q0 = jnp.asarray(config.initial_q, dtype)
-    if q0.shape != (N_JOINTS,):
-        raise ValueError(f"config.initial_q must have shape ({N_JOINTS},), got {q0.shape}")
-    if np.shape(config.rest_posture) != (N_JOINTS,):
-        raise ValueError(f"config.rest_posture must have shape ({N_JOINTS},), "
-                         f"got {np.shape(config.rest_posture)}")
-    if np.shape(config.rest_std) not in ((), (N_JOINTS,)):
-        raise ValueError(f"config.rest_std must be a scalar or ({N_JOINTS},), "
-                         f"got {np.shape(config.rest_std)}")
+    check_joint_fields(config, postures=("initial_q", "rest_posture"), per_joint=("rest_std",))
+    q0 = jnp.asarray(config.initial_q, jnp.asarray(params.upper_arm).dtype)
     n = observations.n_steps
     keys = jax.random.split(key, n)
     firsts = jnp.arange(n) == 0

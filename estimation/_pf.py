@@ -37,7 +37,12 @@ from kinematics import N_JOINTS, HumanParams, is_valid, joint_limits
 
 from . import _random
 from ._cloud_model import cloud_is_valid, cloud_log_likelihood
-from ._observation import GripObservation, ObservationNoise, check_observation
+from ._observation import (
+    GripObservation,
+    ObservationNoise,
+    check_joint_fields,
+    check_observation,
+)
 from ._smc import effective_sample_size, normalize_log_weights, systematic_resample
 
 N_RISK_BINS = 7  # RULA grand scores 1..7
@@ -155,14 +160,8 @@ def _check_config(config: ParticleFilterConfig) -> None:
         raise ValueError(f"config.n_particles must be a positive int, got {config.n_particles!r}")
     if config.risk_fn is not None and not callable(config.risk_fn):
         raise ValueError("config.risk_fn must be a callable q -> int or None")
-    for name in ("prior_mean", "prior_std"):
-        if np.shape(getattr(config, name)) != (N_JOINTS,):
-            raise ValueError(f"config.{name} must have shape ({N_JOINTS},), "
-                             f"got {np.shape(getattr(config, name))}")
-    for name in ("accel_std", "q_std", "stiffness", "damping"):
-        if np.shape(getattr(config, name)) not in ((), (N_JOINTS,)):
-            raise ValueError(f"config.{name} must be a scalar or ({N_JOINTS},), "
-                             f"got {np.shape(getattr(config, name))}")
+    check_joint_fields(config, postures=("prior_mean", "prior_std"),
+                       per_joint=("accel_std", "q_std", "stiffness", "damping"))
 
 
 def pf_init(key: Array, params: HumanParams, config: ParticleFilterConfig) -> ParticleState:
