@@ -237,13 +237,12 @@ def main(argv=None) -> int:
             devs[m].append(d)
             row[f"max_rula_{m}"] = _max_rula(est[m], person.params)
             row[f"median_deg_{m}"] = float(np.median(d))
-        for tag, out in (("pf", est["pf_output"]), ("pf_rest", est["pf_rest_output"])):
+        for tag, m, out in (("pf", "particle_filter", est["pf_output"]),
+                            ("pf_rest", "particle_filter_rest", est["pf_rest_output"])):
             hist = np.asarray(out.risk_histogram)
             row[f"{tag}_risk_p_above_2"] = float(np.max(hist[:, 2:].sum(axis=1)))
             row[f"{tag}_min_ess"] = float(np.min(np.asarray(out.ess)))
             row[f"{tag}_skipped_steps"] = int(np.sum(np.asarray(out.degenerate)))
-        for m, out in (("particle_filter", est["pf_output"]),
-                       ("particle_filter_rest", est["pf_rest_output"])):
             covered[m].append(np.abs(est[m] - q) <= 2.0 * np.asarray(out.std))
         frames = q[::_FLOOR_EVERY]
         for tag, rest in (("rest", WORKING_POSTURE), ("population", POPULATION_POSTURE),
