@@ -7,8 +7,10 @@ drifts slowly (an Ornstein-Uhlenbeck process), with per-participant joint weight
 trunk takes part). None of this (preferred posture, weights, drift) is given to the estimators.
 
 Tasks (paper Fig. 5): 1 a line along x, 2 a line along y, 3 a circle, 4 unprescribed moves
-between two blocks at different heights with a large hand rotation (80 degrees about the hand's
-long axis). Every trial is ``DURATION`` seconds at 100 Hz, so the estimators compile once.
+between two blocks at different heights with a large hand rotation (70 degrees about the hand's
+long axis). In task 4 the hand starts in the orientation the person's own posture gives at the
+first block and turns the way that keeps the forearm inside its range (``simulate_trial``).
+Every trial is ``DURATION`` seconds at 100 Hz, so the estimators compile once.
 """
 
 from __future__ import annotations
@@ -120,27 +122,31 @@ def _rot_z(a):
                       jnp.stack([zero, zero, one])])
 
 
+def orientation_error(r, r_des):
+    """The rotation that takes ``r`` to ``r_des`` (3, 3 each), as a world-frame vector (3,):
+    ``0.5 sum_i r_i x r_des_i`` over the columns, the rotation vector of ``r_des r^T`` to first
+    order (and ``sin(angle)`` times its axis in general)."""
+    return 0.5 * (jnp.cross(r[:, 0], r_des[:, 0]) + jnp.cross(r[:, 1], r_des[:, 1])
+                  + jnp.cross(r[:, 2], r_des[:, 2]))
+
+
 @jax.jit
-def _resolved_rate(pos, angle, drift, q_pref, weights, orient_w, params):
-    """Weighted damped resolved-rate IK following ``pos`` (and the rotation for task 4)."""
+def _resolved_rate(pos, angle, drift, q_pref, weights, orient_w, r_ref, params):
+    """Weighted damped resolved-rate IK following ``pos`` and, with weight ``orient_w``, the
+    hand orientation ``r_ref`` turned by ``angle`` about the hand's long axis (task 4)."""
     lo, hi = joint_limits(params)
     margin = math.radians(2.0)
     lo, hi = lo + margin, hi - margin
     settle = jnp.concatenate([jnp.repeat(pos[:1], _SETTLE_STEPS, 0), pos])
     ang = jnp.concatenate([jnp.repeat(angle[:1], _SETTLE_STEPS, 0), angle])
     dr = jnp.concatenate([jnp.repeat(drift[:1], _SETTLE_STEPS, 0), drift])
-    _, r0 = hand_pose(q_pref, params)
 
     def step(carry, xs):
         q, r_ref = carry
         p_des, a, d = xs
         p, r = hand_pose(q, params)
         r_des = r_ref @ _rot_z(a)
-        e_rot = 0.5 * jnp.stack([
-            jnp.dot(r[:, 1], r_des[:, 2]) - jnp.dot(r[:, 2], r_des[:, 1]),
-            jnp.dot(r[:, 2], r_des[:, 0]) - jnp.dot(r[:, 0], r_des[:, 2]),
-            jnp.dot(r[:, 0], r_des[:, 1]) - jnp.dot(r[:, 1], r_des[:, 0])])
-        e_rot = r @ e_rot  # to the world frame
+        e_rot = orientation_error(r, r_des)
         b = jnp.concatenate([20.0 * (p_des - p), 10.0 * e_rot])
         s = jnp.concatenate([jnp.full((3,), 1e4), jnp.full((3,), 1e2 * orient_w)])
         jac = hand_jacobian(q, params)
@@ -151,7 +157,7 @@ def _resolved_rate(pos, angle, drift, q_pref, weights, orient_w, params):
         q_new = jnp.clip(q + DT * qdot, lo, hi)
         return (q_new, r_ref), q_new
 
-    _, qs = jax.lax.scan(step, (q_pref, r0), (settle, ang, dr))
+    _, qs = jax.lax.scan(step, (q_pref, r_ref), (settle, ang, dr))
     return qs[_SETTLE_STEPS - 1:]
 
 
@@ -166,10 +172,22 @@ def simulate_trial(participant: Participant, task: str, seed: int):
         drift[i] = drift[i - 1] * (1 - DT / tau) + participant.drift_std * math.sqrt(
             2 * DT / tau) * rng.normal(size=10)
     params = participant.params
-    qs = np.asarray(_resolved_rate(jnp.asarray(pos), jnp.asarray(angle), jnp.asarray(drift),
-                                   jnp.asarray(participant.q_pref),
-                                   jnp.asarray(participant.weights),
-                                   jnp.asarray(1.0 if task == "blocks" else 0.0), params))
+    args = (jnp.asarray(pos), jnp.asarray(angle), jnp.asarray(drift),
+            jnp.asarray(participant.q_pref), jnp.asarray(participant.weights))
+    # Tasks 1-3 leave the hand's orientation to the posture. Task 4 holds it: the hand starts in
+    # the orientation the person's own posture gives at the first block, and turns the way that
+    # keeps the forearm inside its range (people turn toward mid-range). Holding instead the
+    # preferred posture's hand orientation wherever the hand was, and always turning toward
+    # pronation, put a joint at its limit in up to 58% of task 4's frames (seeds 0 and 1); this
+    # way 14 of those 16 trials never reach a limit, the other two in 29% and 43% of frames.
+    free = np.asarray(_resolved_rate(*args, jnp.asarray(0.0), jnp.eye(3), params))
+    if task == "blocks":
+        _, r_ref = hand_pose(jnp.asarray(free[0]), params)
+        turn = -1.0 if free[0, 7] > 0 else 1.0  # joint 7: forearm pronation
+        args = (args[0], turn * args[1], *args[2:])
+        qs = np.asarray(_resolved_rate(*args, jnp.asarray(1.0), r_ref, params))
+    else:
+        qs = free
     q = qs[1:]
     qdot = np.diff(qs, axis=0) / DT
     obs = simulate_observations(jnp.asarray(q), jnp.asarray(qdot), DT, params)
