@@ -73,23 +73,50 @@ def _per_joint(pair) -> np.ndarray:
 
 
 _REST_POSTURES = {"neutral": np.zeros(10), "working": WORKING_POSTURE}
+DEVELOPMENT = "ADL001"  # the only participant settings and learned postures may come from
 
 
-def configs(settings: dict):
-    """The three estimators' configurations from a settings dict (see ``SETTINGS``)."""
+def learned_rests(fits: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Rest postures learned from the development participant's reference postures.
+
+    Args:
+        fits: trial code -> reference postures (n_steps, 10) of ``DEVELOPMENT``'s trials.
+
+    Returns:
+        ``(every, leave_one_out)``: the per-joint median (rad, (10,)) of all the postures, for
+        the held-out participants; and per trial code the median of the other trials' postures,
+        so a development trial is never scored with a posture learned from itself.
+    """
+    if len(fits) < 2:
+        raise ValueError("a learned rest posture needs at least two development trials")
+    every = np.median(np.concatenate(list(fits.values())), axis=0)
+    loo = {c: np.median(np.concatenate([q for k, q in fits.items() if k != c]), axis=0)
+           for c in fits}
+    return every, loo
+
+
+def configs(settings: dict, learned_rest=None):
+    """The three estimators' configurations from a settings dict (see ``SETTINGS``).
+
+    ``settings['pf']['rest_posture']`` names the filter's prior and rest posture: "neutral",
+    "working" (``WORKING_POSTURE``) or "learned", which takes ``learned_rest`` (10,).
+    """
     noise = _noise(settings)
     pf = settings["pf"]
     prior = np.asarray(ParticleFilterConfig().prior_std, np.float64).copy()
     prior[:3] = math.radians(pf["prior_trunk_std_deg"])
     # Optional restoring force toward a rest posture (absent: the paper's constant velocity).
     rest = pf.get("rest_posture", "neutral")
-    if rest not in _REST_POSTURES:
+    postures = {**_REST_POSTURES, "learned": learned_rest}
+    if rest not in postures:
         raise ValueError(f"settings['pf']['rest_posture'] must be one of "
-                         f"{sorted(_REST_POSTURES)}, got {rest!r}")
+                         f"{sorted(postures)}, got {rest!r}")
+    if postures[rest] is None:
+        raise ValueError("settings['pf']['rest_posture'] 'learned' needs the learned posture")
     pf_cfg = ParticleFilterConfig(n_particles=pf["n_particles"],
                                   accel_std=_per_joint(pf["accel_std"]),
                                   q_std=_per_joint(pf["q_std"]), noise=noise, prior_std=prior,
-                                  prior_mean=_REST_POSTURES[rest],
+                                  prior_mean=np.asarray(postures[rest], np.float64),
                                   stiffness=_per_joint(pf.get("stiffness", 0.0)),
                                   damping=_per_joint(pf.get("damping", 0.0)))
     oik = settings["online_ik"]
@@ -99,13 +126,15 @@ def configs(settings: dict):
     return pf_cfg, oik_cfg, tik_cfg
 
 
-def run_estimators(key, obs: GripObservation, params, settings) -> dict[str, np.ndarray]:
+def run_estimators(key, obs: GripObservation, params, settings,
+                   learned_rest=None) -> dict[str, np.ndarray]:
     """The three estimators on one (padded) trajectory: estimated q (n_steps, 10) each.
 
     The particle filter's estimate is its posterior mean; Offline-TrajIK starts from Online-IK.
+    ``learned_rest`` (10,) is the filter's rest posture where the settings ask for "learned".
     """
     k_pf, k_ik = jax.random.split(key)
-    pf_cfg, oik_cfg, tik_cfg = configs(settings)
+    pf_cfg, oik_cfg, tik_cfg = configs(settings, learned_rest)
     _, out = run_particle_filter(k_pf, obs, params, pf_cfg)
     oik = online_ik(k_ik, obs, params, oik_cfg)
     tik = offline_traj_ik(obs, params, oik, tik_cfg)
@@ -160,12 +189,24 @@ def _heights(data: Path) -> dict[str, dict]:
     return read_participants(data / "ADLinfo_participants_1-16.csv")
 
 
-def run_study(data: Path, plan: dict[str, tuple[str, ...]], settings: dict, seed: int) -> dict:
-    """Every trial of ``plan`` (participant -> trial codes); results and the series to plot."""
+def run_study(data: Path, plan: dict[str, tuple[str, ...]], settings: dict, seed: int,
+              development_codes: tuple[str, ...] = ()) -> dict:
+    """Every trial of ``plan`` (participant -> trial codes); results and the series to plot.
+
+    With a "learned" rest posture the reference fits of ``DEVELOPMENT``'s
+    ``development_codes`` are made first and the posture learned from them (``learned_rests``).
+    """
     people = _heights(data)
     results = {"settings": settings, "step": STEP, "rate_hz": 100.0 / STEP, "participants": {}}
     series = {}
     key = jax.random.key(seed)
+    dev_preps, every, loo = {}, None, {}
+    if settings["pf"].get("rest_posture") == "learned":
+        height = float(people[DEVELOPMENT]["Height"])
+        dev_preps = {c: prepare(data, DEVELOPMENT, c, height)
+                     for c in tqdm(development_codes, desc=f"{DEVELOPMENT} rest posture")}
+        every, loo = learned_rests({c: p["fit"].q for c, p in dev_preps.items()})
+        results["learned_rest_posture_deg"] = np.degrees(every).tolist()
     for pid, codes in plan.items():
         if pid not in people:
             raise MocapError(f"participant {pid} not in the participants table")
@@ -176,12 +217,14 @@ def run_study(data: Path, plan: dict[str, tuple[str, ...]], settings: dict, seed
         rms_all, point_err, grip_err, grip_ang, valid, lengths = [], [], [], [], [], {}
         bar = tqdm(codes, desc=f"{pid}", unit="trial")
         for code in bar:
-            prep = prepare(data, pid, code, height)
+            own = pid == DEVELOPMENT and code in dev_preps
+            prep = dev_preps[code] if own else prepare(data, pid, code, height)
             fit, params, obs = prep["fit"], prep["params"], prep["obs"]
             n = fit.q.shape[0]
             key, sub = jax.random.split(key)
-            est = {k: v[:n] for k, v in run_estimators(sub, _pad(obs, PAD), params,
-                                                        settings).items()}
+            rest = loo[code] if own else every
+            est = {k: v[:n] for k, v in run_estimators(sub, _pad(obs, PAD), params, settings,
+                                                        rest).items()}
             degenerate = est.pop("pf_degenerate")
             row = {"trial": code, "n_frames": prep["trial"].n_frames, "n_steps": n,
                    "fit_rms_mm_median": 1e3 * float(np.median(fit.rms)),
@@ -243,8 +286,9 @@ def run_study(data: Path, plan: dict[str, tuple[str, ...]], settings: dict, seed
 def run_tuning(data: Path, codes, base: dict, seed: int) -> dict:
     """A small grid of settings on ADL001's trials (the only participant it may touch)."""
     people = _heights(data)
-    preps = [prepare(data, "ADL001", c, float(people["ADL001"]["Height"]))
-             for c in tqdm(codes, desc="ADL001 reference")]
+    preps = [prepare(data, DEVELOPMENT, c, float(people[DEVELOPMENT]["Height"]))
+             for c in tqdm(codes, desc=f"{DEVELOPMENT} reference")]
+    _, loo = learned_rests({c: p["fit"].q for c, p in zip(codes, preps, strict=True)})
     paper = {"noise": {"position": 0.005, "orientation": math.radians(3.0),
                        "linear_velocity": 0.02, "angular_velocity": 0.1},
              "pf": {"n_particles": base["pf"]["n_particles"], "accel_std": 3.0, "q_std": 0.0,
@@ -270,16 +314,24 @@ def run_tuning(data: Path, codes, base: dict, seed: int) -> dict:
             "chosen, restoring force k 3, c 3": rest("working", 3, 3),
             "chosen, arm acceleration noise 3": rest("working", 1, 2, accel_std=(0.1, 3.0)),
             "chosen, restoring force toward the neutral posture (k 0.3, c 1)":
-                rest("neutral", 0.3, 1.0)}
+                rest("neutral", 0.3, 1.0),
+            "chosen, trunk 25x stiffer (k (25, 1), c (10, 2))": rest("working", (25.0, 1.0),
+                                                                     (10.0, 2.0)),
+            "chosen, restoring force k (100, 4), c (20, 4)": rest("working", (100.0, 4.0),
+                                                                 (20.0, 4.0)),
+            "chosen, rest posture learned from the other ADL001 trials":
+                rest("learned", base["pf"]["stiffness"], base["pf"]["damping"]),
+            "chosen, learned rest posture, k (100, 4), c (20, 4)": rest("learned", (100.0, 4.0),
+                                                                       (20.0, 4.0))}
     report = []
     key = jax.random.key(seed)
     for label, s in tqdm(grid.items(), desc="grid"):
         devs = {e: [] for e in ESTIMATORS}
         degenerate = 0
-        for p in preps:
+        for code, p in zip(codes, preps, strict=True):
             n = p["fit"].q.shape[0]
             key, sub = jax.random.split(key)
-            est = run_estimators(sub, _pad(p["obs"], PAD), p["params"], s)
+            est = run_estimators(sub, _pad(p["obs"], PAD), p["params"], s, loo[code])
             degenerate += int(est["pf_degenerate"][:n].sum())
             for e in ESTIMATORS:
                 devs[e].append(np.degrees(np.abs(est[e][:n] - p["fit"].q)))

@@ -94,6 +94,7 @@ def _estimation(out, lines, n_particles):
     import estimation as E
     import kinematics as K
 
+    from ._rest_model import REST_MODEL, rest_gains
     from ._synthetic_motion import DT, add_sensor_noise, make_participants, simulate_trial
 
     person = make_participants(seed=0)[0]
@@ -103,7 +104,7 @@ def _estimation(out, lines, n_particles):
     # The filter with a restoring force toward a generic working posture (the synthetic study's
     # "PF + rest posture"): the hand pose leaves the trunk and elbow swivel to the prior.
     config = E.ParticleFilterConfig(n_particles=n_particles, prior_mean=E.WORKING_POSTURE,
-                                    stiffness=1.0, damping=2.0, accel_std=2.0,
+                                    **rest_gains(REST_MODEL),
                                     risk_fn=lambda q: dula_jax.score_joints(q, params).grand)
     t0 = time.perf_counter()
     _, post = E.run_particle_filter(jax.random.key(3), obs, params, config)

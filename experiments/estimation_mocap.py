@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"wrote {args.out / 'tuning.json'}")
             return 0
         plan = {"ADL001": ("DR1",)} if args.quick else {p: TRIALS for p in PARTICIPANTS}
-        results = run_study(args.data, plan, SETTINGS, seed=args.seed)
+        results = run_study(args.data, plan, SETTINGS, seed=args.seed, development_codes=TRIALS)
         results["runtime_s"] = time.perf_counter() - t0
         from ._mocap_report import write_outputs
 

@@ -11,6 +11,7 @@ and overall (median, upper quartile) and max-RULA-per-trial agreement.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
@@ -37,6 +38,7 @@ from estimation import (  # noqa: E402
 from kinematics import JOINT_NAMES, default_params  # noqa: E402
 
 from ._null_space import nearest_to_rest  # noqa: E402
+from ._rest_model import REST_MODEL, rest_gains, rest_scale  # noqa: E402
 from ._synthetic_motion import (  # noqa: E402
     POPULATION_POSTURE,
     TASKS,
@@ -45,9 +47,11 @@ from ._synthetic_motion import (  # noqa: E402
     simulate_trial,
 )
 
-METHODS = ("particle_filter", "particle_filter_rest", "online_ik", "online_ik_rest",
-           "offline_traj_ik")
+METHODS = ("particle_filter", "particle_filter_rest", "particle_filter_learned", "online_ik",
+           "online_ik_rest", "offline_traj_ik")
+FILTERS = METHODS[:3]  # the particle filters, whose posterior spread the study also checks
 LABELS = {"particle_filter": "PF", "particle_filter_rest": "PF + rest posture",
+          "particle_filter_learned": "PF + learned rest posture",
           "online_ik": "Online-IK", "online_ik_rest": "Online-IK + rest posture",
           "offline_traj_ik": "Offline-TrajIK"}
 OUT = Path(__file__).resolve().parent.parent / "results" / "estimation_study"
@@ -55,15 +59,18 @@ _DEFAULT = default_params()
 # ``WORKING_POSTURE`` (estimation) is the same for every participant; nothing of the simulated
 # participants' preferred postures goes into it.
 PRIORS = {"neutral": np.zeros(10), "working": WORKING_POSTURE}
-# The filter with a restoring force toward the working posture (``ParticleFilterConfig``'s
-# ``stiffness`` and ``damping``). Chosen by ``--tune`` on the participants of seed 1 (``TUNE_GRID``,
-# ``tuning.md``: the lowest median + upper quartile, 7.4 + 13.8 deg); the reported study uses
-# seed 0, other people.
-REST_MODEL = {"stiffness": 1.0, "damping": 2.0, "accel_std": 2.0}
-# The null-space reference weighs every joint alike (degrees are degrees), as the filter's
-# restoring force does; Online-IK + rest posture uses the same scale (set, not tuned).
-_REST_SCALE = np.full(10, np.radians(20.0))
 _FLOOR_EVERY = 10  # frames between null-space reference solves
+
+
+@functools.lru_cache(maxsize=4)
+def learned_rest_posture(seed: int = 1) -> np.ndarray:
+    """A rest posture learned from other people's motion: the per-joint median of the true
+    postures (rad, (10,)) in the 32 trials of the participants of ``seed`` (by default the
+    tuning participants, never the reported study's), as one would learn it from a
+    motion-capture database of other people."""
+    qs = [simulate_trial(person, task, seed=1000 * seed + i)[0] for i, (person, task) in
+          enumerate([(p, t) for p in make_participants(seed) for t in TASKS])]
+    return np.median(np.concatenate(qs), axis=0)
 
 
 def _rula_default_person(q):
@@ -77,25 +84,31 @@ def _rula_default_person(q):
 
 def run_estimators(key, obs, params, n_particles: int = 2000, n_restarts: int = 3,
                    risk_fn=_rula_default_person, prior_mean=None, accel_std: float = 0.5,
-                   rest_model: dict | None = None) -> dict:
-    """The five estimators on one trajectory; q (n_steps, 10) per method, plus PF extras.
+                   rest_model: dict | None = None, learned_rest=None) -> dict:
+    """The six estimators on one trajectory; q (n_steps, 10) per method, plus PF extras.
 
-    Returns a dict: one q array per name in ``METHODS``, ``"pf_output"`` and
-    ``"pf_rest_output"`` -> the two filters' ``ParticleFilterOutput``, ``"seconds"`` -> wall
-    time per method. ``prior_mean`` (10,) is the paper filter's prior mean and Online-IK's first
-    start (default neutral); the rest-posture filter uses ``WORKING_POSTURE`` and
-    ``rest_model`` (default ``REST_MODEL``), Online-IK + rest posture a pull toward
-    ``WORKING_POSTURE`` with scale ``_REST_SCALE``.
+    Returns a dict: one q array per name in ``METHODS``, ``"pf_outputs"`` -> the filters'
+    ``ParticleFilterOutput`` by name (``FILTERS``), ``"seconds"`` -> wall time per method.
+    ``prior_mean`` (10,) is the paper filter's prior mean and Online-IK's first start (default
+    neutral); the rest-posture filters use ``rest_model`` (default ``REST_MODEL``) toward
+    ``WORKING_POSTURE`` and toward ``learned_rest`` (10,) (default ``learned_rest_posture()``),
+    Online-IK + rest posture a pull toward ``WORKING_POSTURE`` with scale
+    ``rest_scale(rest_model)``.
     """
     prior = np.zeros(10) if prior_mean is None else np.asarray(prior_mean, float)
     rest = REST_MODEL if rest_model is None else rest_model
+    learned = learned_rest_posture() if learned_rest is None else np.asarray(learned_rest, float)
     k_pf, k_ik = jax.random.split(key)
     secs = {}
     configs = {
         "particle_filter": ParticleFilterConfig(n_particles=n_particles, risk_fn=risk_fn,
                                                 prior_mean=prior, accel_std=accel_std),
         "particle_filter_rest": ParticleFilterConfig(n_particles=n_particles, risk_fn=risk_fn,
-                                                     prior_mean=WORKING_POSTURE, **rest),
+                                                     prior_mean=WORKING_POSTURE,
+                                                     **rest_gains(rest)),
+        "particle_filter_learned": ParticleFilterConfig(n_particles=n_particles,
+                                                        risk_fn=risk_fn, prior_mean=learned,
+                                                        **rest_gains(rest)),
     }
     outs = {}
     for name, cfg in configs.items():
@@ -110,19 +123,16 @@ def run_estimators(key, obs, params, n_particles: int = 2000, n_restarts: int = 
     t = time.perf_counter()
     oik_rest = online_ik(k_ik, obs, params, OnlineIKConfig(
         n_restarts=n_restarts, initial_q=WORKING_POSTURE, rest_posture=WORKING_POSTURE,
-        rest_std=_REST_SCALE))
+        rest_std=rest_scale(rest)))
     oik_rest.q.block_until_ready()
     secs["online_ik_rest"] = time.perf_counter() - t
     t = time.perf_counter()
     tik = offline_traj_ik(obs, params, oik, TrajIKConfig())
     tik.q.block_until_ready()
     secs["offline_traj_ik"] = time.perf_counter() - t
-    return {"particle_filter": np.asarray(outs["particle_filter"].mean),
-            "particle_filter_rest": np.asarray(outs["particle_filter_rest"].mean),
+    return {**{name: np.asarray(out.mean) for name, out in outs.items()},
             "online_ik": np.asarray(oik.q), "online_ik_rest": np.asarray(oik_rest.q),
-            "offline_traj_ik": np.asarray(tik.q),
-            "pf_output": outs["particle_filter"], "pf_rest_output": outs["particle_filter_rest"],
-            "seconds": secs}
+            "offline_traj_ik": np.asarray(tik.q), "pf_outputs": outs, "seconds": secs}
 
 
 def _max_rula(q, params) -> int:
@@ -140,11 +150,17 @@ def _stats(dev_deg: np.ndarray) -> dict:
 
 
 TUNE_SEED = 1  # the tuning participants; the reported study uses other seeds (default 0)
-TUNE_GRID = (  # (stiffness /s^2, damping /s, acceleration noise rad/s^2) of the PF + rest posture
-    (0.0, 0.0, 0.5), (1.0, 2.0, 0.5), (4.0, 4.0, 0.5), (10.0, 6.0, 0.5), (0.5, 1.0, 0.5),
-    (1.0, 2.0, 1.0), (1.0, 2.0, 2.0), (1.0, 2.0, 3.0), (1.0, 2.0, 5.0), (2.0, 2.0, 3.0),
-    (1.0, 4.0, 3.0), (0.5, 1.0, 2.0), (2.0, 4.0, 1.0),
-)
+TUNE_GRID = tuple(  # rest models (``REST_MODEL``'s keys) for the PF + rest posture
+    {"k_arm": k, "trunk_ratio": t, "wrist_ratio": w, "accel_std": a} for k, t, w, a in (
+        (0.0, 1.0, 1.0, 0.5),  # no restoring force: the paper's model around the working posture
+        (1.0, 1.0, 1.0, 2.0),  # the same spring on every joint
+        (4.0, 1.0, 1.0, 2.0),
+        (1.0, 10.0, 1.0, 2.0), (1.0, 25.0, 1.0, 2.0), (2.0, 25.0, 1.0, 2.0),
+        (4.0, 10.0, 1.0, 2.0), (4.0, 25.0, 1.0, 2.0), (4.0, 50.0, 1.0, 2.0),
+        (2.0, 25.0, 0.44, 2.0), (4.0, 25.0, 0.44, 2.0), (8.0, 25.0, 0.44, 2.0),
+        (4.0, 25.0, 0.25, 2.0), (4.0, 25.0, 0.44, 1.0), (4.0, 25.0, 0.44, 3.0),
+        (4.0, 25.0, 1.0, 3.0),
+    ))
 
 
 def _tune_score(row: dict) -> float:
@@ -166,28 +182,31 @@ def tune(out: Path, n_particles: int = 2000) -> dict:
     key = jax.random.key(TUNE_SEED)
     rows = []
     out.mkdir(parents=True, exist_ok=True)
-    for k, c, accel in tqdm(TUNE_GRID, desc="settings"):
+    for model in tqdm(TUNE_GRID, desc="settings"):
         cfg = ParticleFilterConfig(n_particles=n_particles, prior_mean=WORKING_POSTURE,
-                                   stiffness=k, damping=c, accel_std=accel)
+                                   **rest_gains(model))
         devs = []
         for i, (person, q, obs) in enumerate(trials):
             _, post = run_particle_filter(jax.random.fold_in(key, i), obs, person.params, cfg)
             devs.append(np.degrees(np.abs(np.asarray(post.mean) - q)))
-        rows.append({"stiffness": k, "damping": c, "accel_std": accel,
-                     **_stats(np.concatenate(devs))})
+        rows.append({**model, **_stats(np.concatenate(devs))})
         report = {"seed": TUNE_SEED, "n_particles": n_particles, "trials": len(trials),
                   "rest_posture_deg": np.degrees(WORKING_POSTURE).tolist(), "grid": rows}
         (out / "tuning.json").write_text(json.dumps(report, indent=1))
         lines = ["# PF + rest posture: settings grid on the tuning participants", "",
                  f"Seed {TUNE_SEED} (8 participants x 4 tasks, not the reported study's), "
                  f"{n_particles} particles; overall absolute deviation from the truth.", "",
-                 "| stiffness (/s^2) | damping (/s) | acceleration noise (rad/s^2) | "
-                 "median (deg) | upper quartile (deg) |", "|---:|---:|---:|---:|---:|"]
-        lines += [f"| {r['stiffness']} | {r['damping']} | {r['accel_std']} | "
-                  f"{r['median_deg']:.2f} | {r['upper_quartile_deg']:.2f} |" for r in rows]
+                 "Stiffness k_arm on the arm joints, trunk_ratio x k_arm on the trunk, "
+                 "wrist_ratio x k_arm on forearm and wrist, critically damped (c = 2 sqrt(k)).",
+                 "", "| k_arm (/s^2) | trunk ratio | wrist ratio | acceleration noise (rad/s^2) | "
+                 "median (deg) | upper quartile (deg) |", "|---:|---:|---:|---:|---:|---:|"]
+        lines += [f"| {r['k_arm']} | {r['trunk_ratio']} | {r['wrist_ratio']} | "
+                  f"{r['accel_std']} | {r['median_deg']:.2f} | {r['upper_quartile_deg']:.2f} |"
+                  for r in rows]
         best = min(rows, key=_tune_score)
-        lines += ["", f"Lowest median + upper quartile so far: stiffness {best['stiffness']}, "
-                  f"damping {best['damping']}, acceleration noise {best['accel_std']}."]
+        lines += ["", "Lowest median + upper quartile so far: " + ", ".join(
+            f"{k} {best[k]}" for k in ("k_arm", "trunk_ratio", "wrist_ratio", "accel_std"))
+                  + "."]
         (out / "tuning.md").write_text("\n".join(lines) + "\n")
     return report
 
@@ -219,8 +238,9 @@ def main(argv=None) -> int:
         participants, tasks, n_particles = participants[:2], TASKS[::2], 500
     trials = [(p, t) for p in participants for t in tasks]
     devs = {m: [] for m in METHODS}
-    floors = {"rest": [], "population": [], "own": []}
-    covered = {"particle_filter": [], "particle_filter_rest": []}  # |error| <= 2 posterior sd
+    floors = {"rest": [], "learned": [], "population": [], "own": []}
+    covered = {m: [] for m in FILTERS}  # |error| <= 2 posterior sd
+    learned = learned_rest_posture(TUNE_SEED)
     rows = []
     key = jax.random.key(args.seed)
     t0 = time.perf_counter()
@@ -229,7 +249,7 @@ def main(argv=None) -> int:
         obs = add_sensor_noise(obs, np.random.default_rng(i))
         est = run_estimators(jax.random.fold_in(key, i), obs, person.params,
                              n_particles=n_particles, prior_mean=PRIORS[args.prior],
-                             accel_std=args.accel_std)
+                             accel_std=args.accel_std, learned_rest=learned)
         row = {"participant": person.name, "height_m": person.height, "task": task,
                "max_rula_true": _max_rula(q, person.params), "seconds": est["seconds"]}
         for m in METHODS:
@@ -237,17 +257,17 @@ def main(argv=None) -> int:
             devs[m].append(d)
             row[f"max_rula_{m}"] = _max_rula(est[m], person.params)
             row[f"median_deg_{m}"] = float(np.median(d))
-        for tag, m, out in (("pf", "particle_filter", est["pf_output"]),
-                            ("pf_rest", "particle_filter_rest", est["pf_rest_output"])):
+        for m, out in est["pf_outputs"].items():
+            tag = m.replace("particle_filter", "pf")
             hist = np.asarray(out.risk_histogram)
             row[f"{tag}_risk_p_above_2"] = float(np.max(hist[:, 2:].sum(axis=1)))
             row[f"{tag}_min_ess"] = float(np.min(np.asarray(out.ess)))
             row[f"{tag}_skipped_steps"] = int(np.sum(np.asarray(out.degenerate)))
             covered[m].append(np.abs(est[m] - q) <= 2.0 * np.asarray(out.std))
         frames = q[::_FLOOR_EVERY]
-        for tag, rest in (("rest", WORKING_POSTURE), ("population", POPULATION_POSTURE),
-                          ("own", person.q_pref)):
-            near = nearest_to_rest(frames, person.params, rest, _REST_SCALE)
+        for tag, rest in (("rest", WORKING_POSTURE), ("learned", learned),
+                          ("population", POPULATION_POSTURE), ("own", person.q_pref)):
+            near = nearest_to_rest(frames, person.params, rest, rest_scale(REST_MODEL))
             floors[tag].append(np.degrees(np.abs(near - frames)))
         rows.append(row)
     elapsed = time.perf_counter() - t0
@@ -277,7 +297,8 @@ def main(argv=None) -> int:
                             "quick": args.quick, "seconds": elapsed, "prior": args.prior,
                             "accel_std": args.accel_std, "rest_model": REST_MODEL,
                             "spread_scale": args.spread_scale,
-                            "rest_posture_deg": np.degrees(WORKING_POSTURE).tolist()},
+                            "rest_posture_deg": np.degrees(WORKING_POSTURE).tolist(),
+                            "learned_rest_posture_deg": np.degrees(learned).tolist()},
                "summary": summary, "null_space_reference": null_space, "trials": rows}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.json").write_text(json.dumps(results, indent=1))
@@ -300,26 +321,35 @@ def _markdown(res) -> str:
              f"- **PF**: the paper's filter, constant velocity, acceleration noise "
              f"{st['accel_std']} rad/s^2, prior around the {st['prior']} posture.",
              f"- **PF + rest posture**: the same filter with a restoring force toward a generic "
-             f"working posture ({', '.join(f'{v:.0f}' for v in st['rest_posture_deg'])} deg), "
-             f"stiffness {rm['stiffness']} /s^2, damping {rm['damping']} /s, acceleration noise "
-             f"{rm['accel_std']} rad/s^2 (chosen on the participants of seed 1).",
+             f"working posture ({', '.join(f'{v:.0f}' for v in st['rest_posture_deg'])} deg): "
+             f"stiffness {rm['k_arm']} /s^2 on the arm, {rm['trunk_ratio']} times that on the "
+             f"trunk and {rm['wrist_ratio']} times on forearm and wrist, critically damped, "
+             f"acceleration noise {rm['accel_std']} rad/s^2 (chosen on the participants of "
+             f"seed 1).",
+             f"- **PF + learned rest posture**: the same filter and restoring force toward a "
+             f"rest posture learned from other people: the per-joint median of the true "
+             f"postures of the tuning participants (seed 1), "
+             f"{', '.join(f'{v:.0f}' for v in st['learned_rest_posture_deg'])} deg.",
              "- **Online-IK**, **Offline-TrajIK**: the paper's least-squares baselines.",
              "- **Online-IK + rest posture**: Online-IK with a pull toward the same working "
-             "posture (scale 20 deg per joint, set, not tuned): the prior without the filter.",
+             "posture, the joints weighed as the filter's restoring force weighs them (20 deg on "
+             "the arm; set, not tuned): the prior without the filter.",
              "- **Null-space reference** (not an estimator): per frame, the posture nearest a "
-             "rest posture that reproduces the true, noise-free grip pose exactly. With the "
-             "generic working posture it is what a hand-only estimator with that assumption "
-             "reaches with perfect data; with each participant's own preferred posture, what "
-             "even knowing the person's habits leaves open; with the simulated population's "
-             "mean preferred posture, what a generic assumption that knows the population "
-             "would give.", "",
+             "rest posture (with the filter's joint weights) that reproduces the true, "
+             "noise-free grip pose exactly. With the "
+             "generic working posture (or the learned one) it is what a hand-only estimator "
+             "with that assumption reaches with perfect data; with each participant's own "
+             "preferred posture, what even knowing the person's habits leaves open; with the "
+             "simulated population's mean preferred posture, what a generic assumption that "
+             "knows the population would give.", "",
              "## Absolute deviation from the true joint angles (degrees): median / upper quartile",
              "", "| joint | " + " | ".join(LABELS[m] for m in METHODS)
-             + " | reference, working posture | reference, population mean | reference, own "
-             "posture |", "|---|" + "---|" * (len(METHODS) + 3)]
+             + " | reference, working posture | reference, learned rest posture | reference, "
+             "population mean | reference, own posture |", "|---|" + "---|" * (len(METHODS) + 4)]
     for name in (*JOINT_NAMES, "overall"):
         cells = []
-        for block in [s[m] for m in METHODS] + [ns["rest"], ns["population"], ns["own"]]:
+        for block in [s[m] for m in METHODS] + [ns[k] for k in ("rest", "learned",
+                                                                "population", "own")]:
             x = block["overall"] if name == "overall" else block["per_joint"][name]
             cells.append(f"{x['median_deg']:.1f} / {x['upper_quartile_deg']:.1f}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
@@ -335,11 +365,13 @@ def _markdown(res) -> str:
                           if "coverage_2sd" in s[m]) + "."]
     lines += ["", "## Trials", "", "| participant | task | true | "
               + " | ".join(LABELS[m] for m in METHODS)
-              + " | PF + rest median dev (deg) |", "|---|---|---|" + "---|" * (len(METHODS) + 1)]
+              + " | PF + rest median dev (deg) | PF + learned median dev (deg) |",
+              "|---|---|---|" + "---|" * (len(METHODS) + 2)]
     for r in res["trials"]:
         lines.append(f"| {r['participant']} | {r['task']} | {r['max_rula_true']} | "
                      + " | ".join(str(r[f"max_rula_{m}"]) for m in METHODS)
-                     + f" | {r['median_deg_particle_filter_rest']:.1f} |")
+                     + f" | {r['median_deg_particle_filter_rest']:.1f} | "
+                     f"{r['median_deg_particle_filter_learned']:.1f} |")
     return "\n".join(lines) + "\n"
 
 
