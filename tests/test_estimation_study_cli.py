@@ -1,0 +1,41 @@
+"""The synthetic study end to end on its ``--quick`` subset (2 participants x 2 tasks)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from experiments import estimation_study
+from experiments._rest_model import REST_MODEL, rest_gains, rest_scale
+
+
+def test_rest_scale_weighs_joints_as_the_spring_holds_them():
+    gains = rest_gains(REST_MODEL)
+    k, scale = gains["stiffness"], rest_scale(REST_MODEL)
+    # A spring of stiffness k pulls with weight k: k * scale^2 is the same on every joint.
+    np.testing.assert_allclose(k * scale**2, k[3] * math.radians(20.0) ** 2, rtol=1e-12)
+    np.testing.assert_allclose(gains["damping"], 2.0 * np.sqrt(k), rtol=1e-12)
+
+
+@pytest.mark.slow
+def test_quick_study_writes_every_method(tmp_path):
+    assert estimation_study.main(["--quick", "--out", str(tmp_path)]) == 0
+    res = json.loads((tmp_path / "results.json").read_text())
+    assert set(res["summary"]) == set(estimation_study.METHODS)
+    for m in estimation_study.METHODS:
+        overall = res["summary"][m]["overall"]
+        assert np.isfinite(overall["median_deg"]) and overall["median_deg"] >= 0.0
+    for m in estimation_study.FILTERS:
+        assert 0.0 <= res["summary"][m]["coverage_2sd"] <= 1.0
+    assert set(res["null_space_reference"]) == {"rest", "learned", "population", "own"}
+    # The restoring force holds the directions the hand leaves open; the paper's model does not
+    # (in this subset 6.7 against 19.5 deg).
+    s = res["summary"]
+    assert s["particle_filter_rest"]["overall"]["median_deg"] < (
+        0.6 * s["particle_filter"]["overall"]["median_deg"])
+    for name in ("results.md", "deviation_boxplot.png", "max_rula.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert len(res["settings"]["learned_rest_posture_deg"]) == 10
