@@ -68,14 +68,27 @@ def _tuning_lines(tuning: dict | None) -> list[str]:
     if not tuning:
         return []
     out = ["## Settings chosen on ADL001 (development only)", "",
-           "Overall median absolute deviation (deg) on ADL001's eight trials:", "",
+           "Overall median absolute deviation (deg) on ADL001's eight trials, pooled over "
+           "repeats with the same keys for every setting; the particle filter's median of each "
+           "repeat shows its Monte Carlo spread:", "",
            "| settings | " + " | ".join(LABEL[e] for e in ESTIMATORS) +
-           " | PF degenerate steps |", "|" + "---|" * (len(ESTIMATORS) + 2)]
+           " | PF per repeat | PF degenerate steps |", "|" + "---|" * (len(ESTIMATORS) + 3)]
     for row in tuning["grid"]:
+        reps = ", ".join(f"{v:.1f}" for v in row.get("pf_median_deg_per_repeat", []))
         out.append(f"| {row['label']} | " + " | ".join(
             f"{row['overall_median_deg'][e]:.1f}" for e in ESTIMATORS) +
-            f" | {row['pf_degenerate_steps']} |")
+            f" | {reps} | {row['pf_degenerate_steps']} |")
     return out + [""]
+
+
+def _seed_spread(tuning: dict | None) -> str:
+    """How far other seeds move the chosen filter's ADL001 median (from the tuning's repeats)."""
+    chosen = [r for r in (tuning or {}).get("grid", []) if r["label"] == "chosen"]
+    reps = chosen[0].get("pf_median_deg_per_repeat", []) if chosen else []
+    if len(reps) < 2:
+        return ""
+    return (f"; over {len(reps)} seeds the particle filter's median on ADL001 ranged from "
+            f"{min(reps):.2f} to {max(reps):.2f} deg")
 
 
 def markdown(results: dict, tuning: dict | None = None) -> str:
@@ -84,10 +97,10 @@ def markdown(results: dict, tuning: dict | None = None) -> str:
     out = ["# Posture estimation on real motion capture (UE_ADL)", "",
            "Absolute deviation (degrees) of each estimator from the MoCap reference (the model "
            "fitted to all marker clusters per frame), pooled over every frame of the "
-           f"participant's trials at {results['rate_hz']:.0f} Hz. Every setting was fixed on "
-           "ADL001 (development) before ADL002 and ADL003 (held out) were run; nothing was "
-           "changed after seeing them. Reruns with the same seed and code give the same numbers; "
-           "another seed moves the particle filter's overall median by about 1 deg.", "",
+           f"participant's trials at {results['rate_hz']:.0f} Hz. Every setting was chosen on "
+           "ADL001 (development) alone; ADL002 and ADL003 (held out) never entered a choice. "
+           "Reruns with the same seed and code give the same numbers" + _seed_spread(tuning)
+           + ".", "",
            f"Settings: observation noise {1e3 * n['position']:.0f} mm, "
            f"{math.degrees(n['orientation']):.0f} deg, {100 * n['linear_velocity']:.0f} cm/s, "
            f"{n['angular_velocity']:.2f} rad/s; particle filter {s['pf']['n_particles']} "
@@ -101,6 +114,11 @@ def markdown(results: dict, tuning: dict | None = None) -> str:
            f"{s['online_ik']['regularization_std']} rad; Offline-TrajIK acceleration scale "
            f"{s['traj_ik']['accel_std']} rad/s^2. "
            f"Run time {results.get('runtime_s', float('nan')):.0f} s.", ""]
+    if "learned_rest_posture_deg" in results:
+        out += ["The learned rest posture is the per-joint median of ADL001's reference "
+                "postures: " + ", ".join(f"{v:.0f}" for v in results["learned_rest_posture_deg"])
+                + " deg for ADL002 and ADL003; each ADL001 trial uses the median of the other "
+                "seven trials instead, never its own.", ""]
     for pid, r in results["participants"].items():
         fit = r["reference_fit"]
         out += [f"## {pid} ({r['role']}, {len(r['trials'])} trials)", "",

@@ -283,8 +283,12 @@ def run_study(data: Path, plan: dict[str, tuple[str, ...]], settings: dict, seed
     return results
 
 
-def run_tuning(data: Path, codes, base: dict, seed: int) -> dict:
-    """A small grid of settings on ADL001's trials (the only participant it may touch)."""
+def run_tuning(data: Path, codes, base: dict, seed: int, repeats: int = 3) -> dict:
+    """A small grid of settings on ADL001's trials (the only participant it may touch).
+
+    Each setting runs ``repeats`` times with the same keys as every other setting; the
+    overall medians pool the repeats, and the filter's median of each repeat is kept.
+    """
     people = _heights(data)
     preps = [prepare(data, DEVELOPMENT, c, float(people[DEVELOPMENT]["Height"]))
              for c in tqdm(codes, desc=f"{DEVELOPMENT} reference")]
@@ -306,36 +310,52 @@ def run_tuning(data: Path, codes, base: dict, seed: int) -> dict:
         return {**base, "pf": {**base["pf"], "rest_posture": posture, "stiffness": k,
                                "damping": c, **pf}}
 
+    k, c = base["pf"]["stiffness"], base["pf"]["damping"]
     grid = {"paper defaults": paper, "chosen": base,
             "chosen without the restoring force (constant velocity)": rest("neutral", 0, 0),
+            "chosen, toward the working posture instead of the learned one":
+                rest("working", k, c),
             "chosen, trunk as free as the arm": loose_trunk,
             "chosen, noise 10 mm / 10 deg": tight_noise,
-            "chosen, restoring force k 0.3, c 1": rest("working", 0.3, 1.0),
-            "chosen, restoring force k 3, c 3": rest("working", 3, 3),
-            "chosen, arm acceleration noise 3": rest("working", 1, 2, accel_std=(0.1, 3.0)),
+            "chosen, restoring force k 1, c 2 on every joint": rest("learned", 1.0, 2.0),
+            "chosen, working posture, k 1, c 2 (the previous choice)": rest("working", 1.0, 2.0),
+            "chosen, working posture, k 0.3, c 1": rest("working", 0.3, 1.0),
+            "chosen, working posture, k 3, c 3": rest("working", 3, 3),
+            "chosen, working posture, k (25, 1), c (10, 2)": rest("working", (25.0, 1.0),
+                                                                 (10.0, 2.0)),
+            "chosen, arm acceleration noise 3": {**base, "pf": {**base["pf"],
+                                                                "accel_std": (0.1, 3.0)}},
+            "chosen, arm stiffness 4 (k (100, 4), c (20, 4))": rest("learned", (100.0, 4.0),
+                                                                   (20.0, 4.0)),
+            "chosen, arm stiffness 10 (k (100, 10), c (20, 6.3))": rest("learned", (100.0, 10.0),
+                                                                       (20.0, 6.3)),
             "chosen, restoring force toward the neutral posture (k 0.3, c 1)":
-                rest("neutral", 0.3, 1.0),
-            "chosen, trunk 25x stiffer (k (25, 1), c (10, 2))": rest("working", (25.0, 1.0),
-                                                                     (10.0, 2.0)),
-            "chosen, restoring force k (100, 4), c (20, 4)": rest("working", (100.0, 4.0),
-                                                                 (20.0, 4.0)),
-            "chosen, rest posture learned from the other ADL001 trials":
-                rest("learned", base["pf"]["stiffness"], base["pf"]["damping"]),
-            "chosen, learned rest posture, k (100, 4), c (20, 4)": rest("learned", (100.0, 4.0),
-                                                                       (20.0, 4.0))}
+                rest("neutral", 0.3, 1.0)}
     report = []
-    key = jax.random.key(seed)
+    # Common random numbers: every setting sees the same keys (per repeat and trial), and each is
+    # run ``repeats`` times. With one key sequence shared along the grid, the same setting's
+    # filter median moved by up to 0.8 deg between two positions in the grid, more than most of
+    # the differences it was meant to rank.
+    base_key = jax.random.key(seed)
     for label, s in tqdm(grid.items(), desc="grid"):
         devs = {e: [] for e in ESTIMATORS}
+        pf_medians = []
         degenerate = 0
-        for code, p in zip(codes, preps, strict=True):
-            n = p["fit"].q.shape[0]
-            key, sub = jax.random.split(key)
-            est = run_estimators(sub, _pad(p["obs"], PAD), p["params"], s, loo[code])
-            degenerate += int(est["pf_degenerate"][:n].sum())
-            for e in ESTIMATORS:
-                devs[e].append(np.degrees(np.abs(est[e][:n] - p["fit"].q)))
+        for r in range(repeats):
+            pf_devs = []
+            for i, (code, p) in enumerate(zip(codes, preps, strict=True)):
+                n = p["fit"].q.shape[0]
+                sub = jax.random.fold_in(jax.random.fold_in(base_key, r), i)
+                est = run_estimators(sub, _pad(p["obs"], PAD), p["params"], s, loo[code])
+                degenerate += int(est["pf_degenerate"][:n].sum())
+                for e in ESTIMATORS:
+                    d = np.degrees(np.abs(est[e][:n] - p["fit"].q))
+                    devs[e].append(d)
+                    if e == "particle_filter":
+                        pf_devs.append(d)
+            pf_medians.append(float(np.median(np.concatenate(pf_devs))))
         report.append({"label": label, "settings": s, "pf_degenerate_steps": degenerate,
+                       "repeats": repeats, "pf_median_deg_per_repeat": pf_medians,
                        "overall_median_deg": {
             e: float(np.median(np.concatenate(devs[e]))) for e in ESTIMATORS}})
         tqdm.write(str(report[-1]))
