@@ -70,7 +70,9 @@ def _tuning_lines(tuning: dict | None) -> list[str]:
     out = ["## Settings chosen on ADL001 (development only)", "",
            "Overall median absolute deviation (deg) on ADL001's eight trials, pooled over "
            "repeats with the same keys for every setting; the particle filter's median of each "
-           "repeat shows its Monte Carlo spread:", "",
+           "repeat shows its Monte Carlo spread. Even with common keys any change of a setting "
+           "changes which particles survive resampling, so read differences under about 0.2 deg "
+           "as noise:", "",
            "| settings | " + " | ".join(LABEL[e] for e in ESTIMATORS) +
            " | PF per repeat | PF degenerate steps |", "|" + "---|" * (len(ESTIMATORS) + 3)]
     for row in tuning["grid"]:

@@ -66,10 +66,19 @@ def _noise(settings: dict) -> ObservationNoise:
                             angular_velocity=n["angular_velocity"])
 
 
-def _per_joint(pair) -> np.ndarray:
-    """(trunk, arm) -> (10,): the three trunk joints, then the seven arm joints."""
-    trunk, arm = (pair, pair) if np.ndim(pair) == 0 else pair
+def _per_joint(value) -> np.ndarray:
+    """One value, (trunk, arm) or ten values -> (10,): three trunk joints, then seven arm joints."""
+    if np.size(value) == 10:
+        return np.asarray(value, np.float64).reshape(10)
+    trunk, arm = (value, value) if np.ndim(value) == 0 else value
     return np.asarray([trunk] * 3 + [arm] * 7, np.float64)
+
+
+def spring(trunk: float, arm: float, pronation: float, wrist: float) -> tuple[tuple, tuple]:
+    """Per-joint stiffness (/s^2) and critical damping 2 sqrt(k) (/s), both (10,) tuples: the
+    three trunk joints, the four of shoulder and elbow, forearm pronation, the two of the wrist."""
+    k = (float(trunk),) * 3 + (float(arm),) * 4 + (float(pronation),) + (float(wrist),) * 2
+    return k, tuple(round(2.0 * math.sqrt(v), 3) for v in k)
 
 
 _REST_POSTURES = {"neutral": np.zeros(10), "working": WORKING_POSTURE}
@@ -310,6 +319,9 @@ def run_tuning(data: Path, codes, base: dict, seed: int, repeats: int = 3) -> di
         return {**base, "pf": {**base["pf"], "rest_posture": posture, "stiffness": k,
                                "damping": c, **pf}}
 
+    def learned(trunk, arm, pronation, wrist):
+        return rest("learned", *spring(trunk, arm, pronation, wrist))
+
     k, c = base["pf"]["stiffness"], base["pf"]["damping"]
     grid = {"paper defaults": paper, "chosen": base,
             "chosen without the restoring force (constant velocity)": rest("neutral", 0, 0),
@@ -317,20 +329,23 @@ def run_tuning(data: Path, codes, base: dict, seed: int, repeats: int = 3) -> di
                 rest("working", k, c),
             "chosen, trunk as free as the arm": loose_trunk,
             "chosen, noise 10 mm / 10 deg": tight_noise,
-            "chosen, restoring force k 1, c 2 on every joint": rest("learned", 1.0, 2.0),
-            "chosen, working posture, k 1, c 2 (the previous choice)": rest("working", 1.0, 2.0),
-            "chosen, working posture, k 0.3, c 1": rest("working", 0.3, 1.0),
-            "chosen, working posture, k 3, c 3": rest("working", 3, 3),
-            "chosen, working posture, k (25, 1), c (10, 2)": rest("working", (25.0, 1.0),
-                                                                 (10.0, 2.0)),
             "chosen, arm acceleration noise 3": {**base, "pf": {**base["pf"],
                                                                 "accel_std": (0.1, 3.0)}},
-            "chosen, arm stiffness 4 (k (100, 4), c (20, 4))": rest("learned", (100.0, 4.0),
-                                                                   (20.0, 4.0)),
-            "chosen, arm stiffness 10 (k (100, 10), c (20, 6.3))": rest("learned", (100.0, 10.0),
-                                                                       (20.0, 6.3)),
-            "chosen, restoring force toward the neutral posture (k 0.3, c 1)":
-                rest("neutral", 0.3, 1.0)}
+            "learned posture, k 1, c 2 on every joint": rest("learned", 1.0, 2.0),
+            "working posture, k 1, c 2 on every joint (the first choice)":
+                rest("working", 1.0, 2.0),
+            "working posture, k 0.3, c 1": rest("working", 0.3, 1.0),
+            "working posture, k 3, c 3": rest("working", 3, 3),
+            "working posture, k (25, 1), c (10, 2)": rest("working", (25.0, 1.0), (10.0, 2.0)),
+            "neutral posture, k 0.3, c 1": rest("neutral", 0.3, 1.0),
+            "learned, k trunk 100, arm 4 on all seven arm joints": learned(100, 4, 4, 4),
+            "learned, k trunk 100, arm 10 on all seven": learned(100, 10, 10, 10),
+            "learned, k trunk 100, arm 20 on all seven (the previous choice)":
+                rest("learned", (100.0, 20.0), (20.0, 8.9)),
+            "learned, k 100 / 20, forearm and wrist 8.8": learned(100, 20, 8.8, 8.8),
+            "learned, k 100 / 20, forearm 4, wrist 8.8": learned(100, 20, 4, 8.8),
+            "learned, k 100 / 20, forearm 1, wrist 20": learned(100, 20, 1, 20),
+            "learned, k 100 / 20, forearm 0, wrist 8.8": learned(100, 20, 0, 8.8)}
     report = []
     # Common random numbers: every setting sees the same keys (per repeat and trial), and each is
     # run ``repeats`` times. With one key sequence shared along the grid, the same setting's

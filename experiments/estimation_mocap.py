@@ -68,21 +68,22 @@ TRIALS = tuple(f"{task}{side}1" for task in "ACDF" for side in "RL")
 # hand pose leaves four DOFs (trunk and elbow swivel) unobserved. The observation noise is that
 # of the stylus stand-in against the model (on ADL001 the reference's grip frame is 13 degrees
 # and 7 mm from the hand-cluster frame, median), not of a haptic device's encoders. The filter's
-# restoring force (a stiff spring on the trunk, a soft one on the arm) pulls toward a rest
-# posture learned from ADL001's reference postures (``_mocap_run.learned_rests``; each ADL001
-# trial is scored with the posture of the other seven), critically damped. The grid in
-# ``_mocap_run.run_tuning`` (three repeats with common keys) shows the alternatives; it was run
-# in rounds around the best setting, and this one (4.19 deg on ADL001, against 7.8 without the
-# force and 5.8 for the previous choice, k 1 and c 2 toward ``estimation.WORKING_POSTURE``) was
-# fixed before ADL002 and ADL003 were run with it. Three earlier settings, each chosen the same
-# way, had been run on ADL002 and ADL003 too (the README lists all four results); no held-out
-# number entered a choice: the third of them did better on ADL002 than this one.
+# restoring force (stiff on the trunk, softer on shoulder and elbow, softer still on the wrist and
+# almost none on forearm pronation) pulls toward a rest posture learned from ADL001's reference
+# postures (``_mocap_run.learned_rests``; each ADL001 trial is scored with the posture of the
+# other seven), critically damped. The grid in ``_mocap_run.run_tuning`` (three repeats with
+# common keys) shows the alternatives; it was run in rounds around the best setting, and this
+# one was fixed on ADL001 before ADL002 and ADL003 were run with it. Four earlier settings,
+# each chosen the same way, had been run on ADL002 and ADL003 too (the README lists every
+# result); no held-out number entered a choice.
 SETTINGS = {
     "noise": {"position": 0.03, "orientation": math.radians(20.0),
               "linear_velocity": 0.12, "angular_velocity": 0.1 * 20.0 / 3.0},
     "pf": {"n_particles": 2000, "accel_std": (0.1, 10.0), "q_std": (0.001, 0.01),
-           "prior_trunk_std_deg": 3.0, "rest_posture": "learned", "stiffness": (100.0, 20.0),
-           "damping": (20.0, 8.9)},
+           "prior_trunk_std_deg": 3.0, "rest_posture": "learned",
+           # trunk (3), shoulder and elbow (4), forearm pronation, wrist (2); critically damped
+           "stiffness": (100.0,) * 3 + (20.0,) * 4 + (1.0,) + (8.8,) * 2,
+           "damping": (20.0,) * 3 + (8.944,) * 4 + (2.0,) + (5.933,) * 2},
     "online_ik": {"n_restarts": 4, "regularization_std": (0.005, 1.0)},
     "traj_ik": {"accel_std": 30.0},
 }
