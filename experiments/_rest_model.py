@@ -1,15 +1,16 @@
 """The synthetic study's restoring-force model for the particle filter ("PF + rest posture").
 
-A damped spring toward ``estimation.WORKING_POSTURE`` (``ParticleFilterConfig``'s ``stiffness``
-and ``damping``), with its own stiffness per joint group. Kept apart from the study so the demo
-can use the same model without the study's float64 switch.
+A damped spring toward a rest posture (``estimation.WORKING_POSTURE``, or one learned from other
+people: ``estimation_study.learned_rest_posture``) through ``ParticleFilterConfig``'s
+``stiffness`` and ``damping``, with its own stiffness per joint group. Kept apart from the study
+so the demo can use the same model without the study's float64 switch.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-# The filter with a restoring force toward the working posture (``ParticleFilterConfig``'s
+# The filter with a restoring force toward a rest posture (``ParticleFilterConfig``'s
 # ``stiffness`` and ``damping``): stiffness ``k_arm`` on the four arm joints, ``trunk_ratio``
 # times that on the trunk (seated people move the trunk least) and ``wrist_ratio`` times on the
 # forearm and wrist, critically damped (``rest_gains``). Chosen by ``estimation_study --tune`` on
