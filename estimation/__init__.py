@@ -5,6 +5,7 @@
 - ``online_ik`` and ``offline_traj_ik``: the paper's least-squares baselines.
 - ``Trajectory``, ``load_trajectory``, ``save_trajectory``, ``trajectory_to_observations``:
   reading and writing interaction-point trajectories (CSV / NPZ).
+- ``python -m estimation TRAJ.csv -o POSTURES.csv``: the same from the command line.
 """
 
 from ._ik import (
@@ -37,6 +38,7 @@ from ._pf import (
     ParticleState,
     pf_init,
     pf_update,
+    restoring_spring,
     run_particle_filter,
 )
 from ._smc import (
@@ -86,6 +88,7 @@ __all__ = [
     "pf_update",
     "predict_observation",
     "quaternion_to_rotation",
+    "restoring_spring",
     "rotation_to_quaternion",
     "run_particle_filter",
     "save_trajectory",

@@ -56,6 +56,30 @@ WORKING_POSTURE = np.radians([0.0, 0.0, 0.0, 20.0, 0.0, 0.0, 80.0, 0.0, 0.0, 0.0
 _static = dict(static=True)
 
 
+def restoring_spring(k_arm: float = 4.0, trunk_ratio: float = 25.0,
+                     wrist_ratio: float = 0.44) -> dict[str, np.ndarray]:
+    """Per-joint ``stiffness`` (/s^2) and critical ``damping`` c = 2 sqrt(k) (/s), (10,) each,
+    for ``ParticleFilterConfig``'s restoring force toward a rest posture.
+
+    ``k_arm`` holds shoulder and elbow (four joints), ``trunk_ratio`` times that the trunk
+    (seated people move it least) and ``wrist_ratio`` times forearm and wrist. The defaults are
+    the model the synthetic study tuned on its tuning participants (with ``accel_std`` 2 rad/s^2;
+    ``results/estimation_study/tuning.md``).
+
+    Example:
+        >>> s = restoring_spring()
+        >>> [round(float(v), 2) for v in s["stiffness"][[0, 3, 9]]]
+        [100.0, 4.0, 1.76]
+    """
+    for name, v in (("k_arm", k_arm), ("trunk_ratio", trunk_ratio),
+                    ("wrist_ratio", wrist_ratio)):
+        if not (np.isfinite(v) and v >= 0):
+            raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+    ratio = np.array([trunk_ratio] * 3 + [1.0] * 4 + [wrist_ratio] * 3, float)
+    k = float(k_arm) * ratio
+    return {"stiffness": k, "damping": 2.0 * np.sqrt(k)}
+
+
 def _default_prior_std() -> np.ndarray:
     # Wide enough to reach a hand on a table from the neutral (arm hanging) posture: the arm
     # joints get 40-70 degrees, the trunk 10 degrees (people sit roughly upright).

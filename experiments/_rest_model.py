@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from estimation import restoring_spring
+
 # The filter with a restoring force toward a rest posture (``ParticleFilterConfig``'s
 # ``stiffness`` and ``damping``): stiffness ``k_arm`` on the four arm joints, ``trunk_ratio``
 # times that on the trunk (seated people move the trunk least) and ``wrist_ratio`` times on the
@@ -21,13 +23,14 @@ REST_MODEL = {"k_arm": 4.0, "trunk_ratio": 25.0, "wrist_ratio": 0.44, "accel_std
 
 def _joint_ratios(model: dict) -> np.ndarray:
     """Per-joint stiffness relative to the arm's, (10,): trunk (3), arm (4), forearm and wrist."""
-    return np.array([model["trunk_ratio"]] * 3 + [1.0] * 4 + [model["wrist_ratio"]] * 3)
+    return restoring_spring(1.0, model["trunk_ratio"], model["wrist_ratio"])["stiffness"]
 
 
 def rest_gains(model: dict) -> dict:
-    """``stiffness`` and ``damping`` (10,) of a rest model, critically damped: c = 2 sqrt(k)."""
-    k = model["k_arm"] * _joint_ratios(model)
-    return {"stiffness": k, "damping": 2.0 * np.sqrt(k), "accel_std": model["accel_std"]}
+    """``stiffness`` and ``damping`` (10,) of a rest model, critically damped: c = 2 sqrt(k)
+    (``estimation.restoring_spring``), and its ``accel_std``."""
+    spring = restoring_spring(model["k_arm"], model["trunk_ratio"], model["wrist_ratio"])
+    return {**spring, "accel_std": model["accel_std"]}
 
 
 def rest_scale(model: dict) -> np.ndarray:

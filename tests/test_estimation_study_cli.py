@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from estimation import restoring_spring
 from experiments import estimation_study
 from experiments._rest_model import REST_MODEL, rest_gains, rest_scale
 
@@ -18,6 +19,8 @@ def test_rest_scale_weighs_joints_as_the_spring_holds_them():
     # A spring of stiffness k pulls with weight k: k * scale^2 is the same on every joint.
     np.testing.assert_allclose(k * scale**2, k[3] * math.radians(20.0) ** 2, rtol=1e-12)
     np.testing.assert_allclose(gains["damping"], 2.0 * np.sqrt(k), rtol=1e-12)
+    # The library's default spring (``python -m estimation``, the README) is the tuned one.
+    np.testing.assert_allclose(restoring_spring()["stiffness"], k, rtol=1e-12)
 
 
 @pytest.mark.slow
