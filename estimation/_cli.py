@@ -126,7 +126,7 @@ def estimate(args) -> tuple[list[str], list[list[float]]]:
         if args.method == "traj-ik":
             q = np.asarray(offline_traj_ik(obs, params, oik, TrajIKConfig(noise=noise)).q)
     if args.angles_only:
-        header, table = header[1:], np.degrees(q)
+        header, table = [f"{j}_deg" for j in JOINT_NAMES], np.degrees(q)
     else:
         table = np.concatenate([traj.times[:, None], np.degrees(q), *extra], axis=1)
     if not np.all(np.isfinite(table)):

@@ -79,11 +79,12 @@ def test_restoring_spring_is_critically_damped_and_grouped():
         restoring_spring(wrist_ratio=-1.0)
 
 
-def test_angles_only_output_feeds_dula_score(trajectory, tmp_path, capsys):
+@pytest.mark.parametrize("method", ["pf", "traj-ik"])
+def test_angles_only_output_feeds_dula_score(trajectory, tmp_path, capsys, method):
     path, _, _ = trajectory
     out = tmp_path / "angles.csv"
-    assert main([str(path), "-o", str(out), "--method", "traj-ik", "--angles-only",
-                 "--height", str(HEIGHT)]) == 0
+    assert main([str(path), "-o", str(out), "--method", method, "--angles-only",
+                 "--particles", "128", "--height", str(HEIGHT)]) == 0
     header = out.read_text().splitlines()[0].split(",")
     assert header == [f"{j}_deg" for j in JOINT_NAMES]
     capsys.readouterr()
