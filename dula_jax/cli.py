@@ -121,7 +121,9 @@ def _score_rows(path: str, method: str, header, body):
             for f in dataclasses.fields(result)}
 
 
-def _write_atomic(out_path: str, text: str) -> None:
+def write_atomic(out_path: str, text: str) -> None:
+    """Write ``text`` to ``out_path`` whole (a temporary file beside it, then a rename) or not at
+    all; an ``OSError`` becomes a ``CliError`` naming the path."""
     directory = os.path.dirname(os.path.abspath(out_path))
     try:
         fd, tmp = tempfile.mkstemp(prefix=".dula-", suffix=".csv.tmp", dir=directory)
@@ -148,7 +150,7 @@ def _cmd_score(args) -> int:
     if args.output in (None, "-"):
         sys.stdout.write(buf.getvalue())
     else:
-        _write_atomic(args.output, buf.getvalue())
+        write_atomic(args.output, buf.getvalue())
     return 0
 
 

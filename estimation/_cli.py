@@ -24,17 +24,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import io
 import math
 import os
 import sys
-import tempfile
+
+from dula_jax.cli import CliError, write_atomic
 
 METHODS = ("pf", "online-ik", "traj-ik")
-
-
-class _Error(Exception):
-    """An error reported as one line and exit status 2."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -69,7 +65,7 @@ def _noise(args):
         if value is None:
             continue
         if not (math.isfinite(value) and value > 0):
-            raise _Error(f"{option} must be a positive number, got {value}")
+            raise CliError(f"{option} must be a positive number, got {value}")
         changes[field] = value * scale
     return dataclasses.replace(ObservationNoise(), **changes)
 
@@ -93,16 +89,16 @@ def estimate(args) -> tuple[list[str], list[list[float]]]:
     from ._trajectory_io import load_trajectory, trajectory_to_observations
 
     if not os.path.isfile(args.trajectory):
-        raise _Error(f"trajectory file not found: {args.trajectory}")
+        raise CliError(f"trajectory file not found: {args.trajectory}")
     if args.particles < 1:
-        raise _Error(f"--particles must be at least 1, got {args.particles}")
+        raise CliError(f"--particles must be at least 1, got {args.particles}")
     try:
         traj = load_trajectory(args.trajectory)
         params = params_from_height(args.height)
     except ValueError as err:
-        raise _Error(str(err)) from None
+        raise CliError(str(err)) from None
     except OSError as err:
-        raise _Error(f"cannot read {args.trajectory}: {err}") from None
+        raise CliError(f"cannot read {args.trajectory}: {err}") from None
     obs = trajectory_to_observations(traj)
     noise = _noise(args)
     header = ["t"] + [f"{j}_deg" for j in JOINT_NAMES]
@@ -130,31 +126,18 @@ def estimate(args) -> tuple[list[str], list[list[float]]]:
     else:
         table = np.concatenate([traj.times[:, None], np.degrees(q), *extra], axis=1)
     if not np.all(np.isfinite(table)):
-        raise _Error("the estimate is not finite; check the trajectory's units (metres) and "
+        raise CliError("the estimate is not finite; check the trajectory's units (metres) and "
                      "frame (the chair's)")
     return header, table.tolist()
 
 
 def _write(path: str | None, header, rows) -> None:
-    buf = io.StringIO()
-    buf.write(",".join(header) + "\n")
-    for r in rows:
-        buf.write(",".join(f"{v:.6g}" for v in r) + "\n")
+    text = "".join(",".join(r) + "\n" for r in
+                   [header] + [[f"{v:.6g}" for v in row] for row in rows])
     if path in (None, "-"):
-        sys.stdout.write(buf.getvalue())
-        return
-    directory = os.path.dirname(os.path.abspath(path))
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".estimation-", suffix=".csv.tmp", dir=directory)
-    except OSError as err:
-        raise _Error(f"cannot write {path}: {err}") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(buf.getvalue())
-        os.replace(tmp, path)
-    except OSError as err:
-        os.unlink(tmp)
-        raise _Error(f"cannot write {path}: {err}") from None
+        sys.stdout.write(text)
+    else:
+        write_atomic(path, text)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -163,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         header, rows = estimate(args)
         _write(args.output, header, rows)
-    except _Error as err:
+    except CliError as err:
         print(f"estimation: error: {err}", file=sys.stderr)
         return 2
     if args.output not in (None, "-"):

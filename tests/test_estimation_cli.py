@@ -117,4 +117,4 @@ def test_bad_options_are_named(trajectory, tmp_path, capsys):
                          ([str(path), "--orientation-noise-deg", "-2"], "--orientation-noise-deg")):
         assert main(argv) == 2
         assert expect in capsys.readouterr().err
-    assert not list(tmp_path.glob(".estimation-*"))
+    assert not list(tmp_path.glob(".dula-*"))
