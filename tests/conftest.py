@@ -26,9 +26,13 @@ _CACHE = os.environ.get(
     os.path.join(os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "dula-jax",
                  "xla"))
 if _CACHE:
-    jax.config.update("jax_compilation_cache_dir", _CACHE)
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    # Through the environment as well, so the command-line runs the tests start as
+    # subprocesses (``python -m estimation``, ``dula ...``) reuse the same programs.
+    for _name, _value in (("jax_compilation_cache_dir", _CACHE),
+                          ("jax_persistent_cache_min_compile_time_secs", 0.2),
+                          ("jax_persistent_cache_min_entry_size_bytes", 0)):
+        os.environ.setdefault(_name.upper(), str(_value))
+        jax.config.update(_name, _value)
 
 # Absolute tolerances per dtype for quantities of order one (metres, radians).
 ATOL = {np.dtype("float64"): 1e-12, np.dtype("float32"): 2e-5}
