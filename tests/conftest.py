@@ -20,7 +20,10 @@ jax.config.update("jax_numpy_rank_promotion", "raise")
 
 # Compiled programs persist between runs in the user's cache, outside the checkout (a fresh
 # clone reuses them): most of the suite's time is XLA compiling the same filters, solvers and
-# scorers again. DULA_JAX_CACHE_DIR moves it; an empty value turns it off.
+# scorers again. Every program is kept, however short its compile: the suite's many small
+# programs add up (three of its files took 96 CPU-s warm keeping only those over 0.2 s, 53 CPU-s
+# keeping all, at about 1.5 MB per 200 programs). DULA_JAX_CACHE_DIR moves it; an empty value
+# turns it off.
 _CACHE = os.environ.get(
     "DULA_JAX_CACHE_DIR",
     os.path.join(os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "dula-jax",
@@ -29,7 +32,7 @@ if _CACHE:
     # Through the environment as well, so the command-line runs the tests start as
     # subprocesses (``python -m estimation``, ``dula ...``) reuse the same programs.
     for _name, _value in (("jax_compilation_cache_dir", _CACHE),
-                          ("jax_persistent_cache_min_compile_time_secs", 0.2),
+                          ("jax_persistent_cache_min_compile_time_secs", 0.0),
                           ("jax_persistent_cache_min_entry_size_bytes", 0)):
         os.environ.setdefault(_name.upper(), str(_value))
         jax.config.update(_name, _value)
