@@ -4,6 +4,11 @@ ergonomic system in the loop (docs/design.md section 6b).
 
 Uses ``kinematics``, ``estimation``, ``optimize`` and ``dula_jax``; the solvers know nothing of it.
 
+Corrections in the loop beside the suggestion: interface reconfiguration (``PauseConfig``, the
+paper's Eq. 7: clutch, resume posture, re-engage) and the automatic coupling correction
+(``CorrectionConfig``: the system's choice of scale and offset), both scored on the rest of the
+task's nominal hand path (``RestPathConfig``, ``rest_path_twists``).
+
 The scene (``scene_spec``, ``scene_model``, ``scene_mjcf``) and its pictures
 (``render_posture``, ``render_frames``, ``write_video``, ``posture_figure``) are MuJoCo models
 and offscreen renderings. ``_render`` is imported first: it chooses MuJoCo's OpenGL back end,
@@ -23,6 +28,13 @@ from ._render import (
     write_video,
 )
 # isort: on
+from ._correction import (
+    CorrectionConfig,
+    CorrectionResult,
+    choose_correction,
+    correction_cost,
+    drift_step,
+)
 from ._coupling import (
     CouplingConfig,
     CouplingState,
@@ -99,6 +111,20 @@ from ._loop import (
     simulate,
     simulate_batch,
     simulate_jit,
+    stack_configs,
+)
+from ._pause import (
+    PauseConfig,
+    PauseState,
+    pause_init,
+    resume_posture,
+    watch_update,
+    workspace_bounds,
+)
+from ._rest_path import (
+    RestPathConfig,
+    rest_path_twists,
+    rotation_vector,
 )
 from ._scene import (
     CAMERAS,
@@ -156,6 +182,8 @@ __all__: list[str] = [
     "SEAT_HEIGHT",
     "STEP_SCORES",
     "CRollout",
+    "CorrectionConfig",
+    "CorrectionResult",
     "CouplingConfig",
     "CouplingState",
     "Follower",
@@ -167,14 +195,19 @@ __all__: list[str] = [
     "HumanMPCConfig",
     "LeaderConfig",
     "LoopConfig",
+    "PauseConfig",
+    "PauseState",
     "RenderUnavailable",
+    "RestPathConfig",
     "Suggestion",
     "TaskProgress",
     "TeleopRun",
     "cem_suggestion",
+    "choose_correction",
     "circle_task",
     "clamp_to_workspace",
     "completion_time",
+    "correction_cost",
     "coupling_disengage",
     "coupling_engage",
     "coupling_init",
@@ -182,6 +215,7 @@ __all__: list[str] = [
     "current_goal",
     "default_filter",
     "default_leader_base",
+    "drift_step",
     "follower_command",
     "follower_init",
     "follower_pose_command",
@@ -210,11 +244,15 @@ __all__: list[str] = [
     "mpc_shift",
     "no_suggestion",
     "orientation_error",
+    "pause_init",
     "posture_figure",
     "reach_place_task",
     "render_frames",
     "render_posture",
+    "rest_path_twists",
+    "resume_posture",
     "rotation_angle",
+    "rotation_vector",
     "rula_series",
     "scene_mjcf",
     "scene_model",
@@ -224,12 +262,15 @@ __all__: list[str] = [
     "simulate_batch",
     "simulate_jit",
     "so3_exp",
+    "stack_configs",
     "step_scores",
     "table_height",
     "task_progress_init",
     "task_progress_update",
     "to_device_frame",
     "two_blocks_task",
+    "watch_update",
+    "workspace_bounds",
     "workspace_distance",
     "write_video",
 ]

@@ -18,6 +18,25 @@ belief, :mod:`teleop._suggest`) and the person re-plans toward the current goal 
 ``alpha``. The periods are an inner ``lax.scan`` inside an outer scan over plans, so one run is
 one XLA program, and ``vmap`` over ``alpha``, people (``HumanParams``), seeds and tasks of equal
 goal count batches it.
+
+Two corrections beyond the suggestion, each off by default (``None``; the loop is then the
+program it was, bit for bit):
+
+- ``LoopConfig.reconfigure`` (:class:`teleop.PauseConfig`, ``teleop._pause``): interface
+  reconfiguration, the paper's Eq. 7 online. The system scores its belief by exact RULA each
+  control period; held high risk pauses the task at the next plan period (the clutch pressed,
+  the follower holding, the task's progress frozen), the person moves to the resume posture
+  (Eq. 7 on the rest of the task), and the clutch re-engages, re-indexed, when the belief is
+  there. ``TeleopRun.engaged`` and ``n_pauses`` record it; the pauses take time on the clock.
+- ``LoopConfig.correction`` (:class:`teleop.CorrectionConfig`, ``teleop._correction``): the
+  system chooses the coupling's scale and offset for the rest of the task at the start and at
+  each reached goal; the scale is applied by re-indexing, the offset by a bounded-rate drift
+  of the leader reference. ``TeleopRun.scale`` and ``n_corrections`` record it.
+
+Their solvers run inside the scan only at the plan periods that need them (a one-trip
+``lax.while_loop``, which under ``vmap`` runs when some run of the batch needs it); their counts
+(``max_pauses``, ``max_corrections``) are traced, so runs with and without either share one
+program (``simulate_batch(..., config_batched=True)``).
 """
 
 from __future__ import annotations
@@ -38,10 +57,29 @@ import optimize as O
 from estimation._xla import no_fusion_emitters
 from kinematics._checks import check_count, check_number
 
-from ._coupling import CouplingConfig, coupling_init, follower_command
+from ._correction import CorrectionConfig, choose_correction, drift_step
+from ._coupling import (
+    CouplingConfig,
+    CouplingState,
+    coupling_engage,
+    coupling_init,
+    coupling_update,
+    follower_command,
+    follower_pose_command,
+)
 from ._follower_api import Follower
 from ._human import HumanMPCConfig, mpc_plan, mpc_shift
 from ._leader import LeaderConfig, leader_reading
+from ._pause import (
+    PauseConfig,
+    PauseState,
+    pause_init,
+    resume_posture,
+    should_pause,
+    should_resume,
+    watch_update,
+)
+from ._rest_path import rest_path_twists
 from ._suggest import Suggestion, no_suggestion
 from ._task import (
     FollowerTask,
@@ -53,6 +91,7 @@ from ._task import (
 
 __all__ = [
     "LoopConfig", "TeleopRun", "default_filter", "simulate", "simulate_batch", "simulate_jit",
+    "stack_configs",
 ]
 
 _static = dict(static=True)
@@ -88,6 +127,12 @@ class LoopConfig:
         leader: the leader device (workspace, sensing noise).
         position_scale, rotation_scale, epsilon: the suggestion's ``optimize.PoseTarget``
             tolerance around the leader's reading (m, rad, ()).
+        reconfigure: interface reconfiguration (the paper's Eq. 7, :class:`teleop.PauseConfig`):
+            clutch on held high risk, move to a resume posture, re-engage; None (default) for
+            none, the paper's comparison. None and a config are different programs.
+        correction: the automatic coupling correction (:class:`teleop.CorrectionConfig`): the
+            system chooses the coupling's scale and offset for the rest of the task; None
+            (default) for none.
     """
 
     n_plans: int = dataclasses.field(default=200, metadata=_static)
@@ -102,9 +147,17 @@ class LoopConfig:
     position_scale: float | Array = 0.01
     rotation_scale: float | Array = 0.1
     epsilon: float | Array = 1.0
+    reconfigure: PauseConfig | None = None
+    correction: CorrectionConfig | None = None
 
     def __post_init__(self):
         check_count("LoopConfig", "n_plans", self.n_plans)
+        if self.reconfigure is not None and not isinstance(self.reconfigure, PauseConfig):
+            raise TypeError(f"LoopConfig.reconfigure must be a PauseConfig or None, got "
+                            f"{self.reconfigure!r}")
+        if self.correction is not None and not isinstance(self.correction, CorrectionConfig):
+            raise TypeError(f"LoopConfig.correction must be a CorrectionConfig or None, got "
+                            f"{self.correction!r}")
         check_count("LoopConfig", "steps_per_plan", self.steps_per_plan)
         for name in ("control_dt", "position_scale", "rotation_scale", "epsilon"):
             check_number("LoopConfig", name, getattr(self, name))
@@ -135,10 +188,17 @@ class TeleopRun:
         grip: the grip (leader handle) position, (n_steps, 3).
         tool: the follower's tool position, (n_steps, 3).
         command: the follower's commanded tool position, (n_steps, 3).
+        command_rotation: the commanded tool rotation, (n_steps, 3, 3).
         goal: index of the current goal (``n_goals`` once all are reached), (n_steps,) int32.
         goal_position_error, goal_rotation_error: distance of the tool to the current goal
             (m, rad), (n_steps,).
         robot_q: the follower's joints, (n_steps, n_robot_joints).
+        engaged: the clutch is released (the follower follows the leader), (n_steps,) bool;
+            always True without ``LoopConfig.reconfigure``.
+        n_pauses: reconfiguration pauses begun so far, (n_steps,) int32.
+        q_resume: the resume posture of the last pause (NaN before the first), (n_steps, 10).
+        scale: the coupling's scale in force, (n_steps, 3).
+        n_corrections: coupling corrections applied so far, (n_steps,) int32.
     """
 
     t: ArrayLike
@@ -150,10 +210,56 @@ class TeleopRun:
     grip: ArrayLike
     tool: ArrayLike
     command: ArrayLike
+    command_rotation: ArrayLike
     goal: ArrayLike
     goal_position_error: ArrayLike
     goal_rotation_error: ArrayLike
     robot_q: ArrayLike
+    engaged: ArrayLike
+    n_pauses: ArrayLike
+    q_resume: ArrayLike
+    scale: ArrayLike
+    n_corrections: ArrayLike
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class _Corrections:
+    """What the loop carries for the reconfiguration and the coupling correction.
+
+    Attributes:
+        coupling: the clutch and references, now changing (``CouplingState``).
+        scale: the coupling's scale in force, (3,).
+        drift: the offset still to drift into the leader reference (m, chair frame), (3,).
+        pause: the watch and the pause (``PauseState``), None without reconfiguration.
+        n_corrections: corrections applied, () int32.
+        last_goal: the goal at the last correction attempt (-1 before the first), () int32.
+    """
+
+    coupling: CouplingState
+    scale: Array
+    drift: Array
+    pause: PauseState | None
+    n_corrections: Array
+    last_goal: Array
+
+
+def _when(pred, fn, default):
+    """``fn()`` where ``pred`` (a boolean ()), else ``default`` (the same pytree structure).
+
+    A ``lax.while_loop`` of at most one trip rather than ``lax.cond``: under ``vmap`` a
+    ``cond`` on a batched predicate computes both branches for every element at every call,
+    where the loop runs ``fn`` only at the calls where some element of the batch needs it.
+    """
+    def body(carry):
+        out = fn()
+        return jnp.zeros((), bool), jax.tree.map(lambda a, d: a.astype(d.dtype), out, default)
+
+    return jax.lax.while_loop(lambda c: c[0], body, (jnp.asarray(pred, bool), default))[1]
+
+
+def _pick(flag, a, b):
+    return jax.tree.map(lambda x, y: jnp.where(flag, x, y), a, b)
 
 
 def _twist(q, qdot, params):
@@ -221,10 +327,42 @@ def simulate(
     else:
         filt, belief, spread = None, q0, jnp.zeros_like(q0)
     plan0 = jnp.zeros((config.mpc.horizon, K.N_JOINTS), q0.dtype)
+    reconf, corr = config.reconfigure, config.correction
+    # Without either correction the program is the loop as it was: the coupling is a constant
+    # of the run and nothing below the ``ext is None`` branches is traced.
+    scale0 = jnp.broadcast_to(jnp.asarray(config.coupling.scale, q0.dtype), (3,))
+    if reconf is None and corr is None:
+        ext0 = None
+    else:
+        ext0 = _Corrections(coupling=coupling, scale=scale0, drift=jnp.zeros(3, q0.dtype),
+                            pause=None if reconf is None else pause_init(q0.dtype),
+                            n_corrections=jnp.zeros((), jnp.int32),
+                            last_goal=jnp.full((), -1, jnp.int32))
+    # New streams folded from the run's key, so the three split above are unchanged.
+    k_pause, k_correct = jax.random.fold_in(key, 7001), jax.random.fold_in(key, 7002)
+
+    def mapping(ext):
+        """The coupling state and config in force."""
+        if ext is None:
+            return coupling, config.coupling
+        return ext.coupling, CouplingConfig(scale=ext.scale,
+                                            leader_to_follower=config.coupling.leader_to_follower)
+
+    def extra_record(ext):
+        if ext is None:
+            return dict(engaged=jnp.asarray(True), n_pauses=jnp.zeros((), jnp.int32),
+                        q_resume=jnp.full((K.N_JOINTS,), jnp.nan, q0.dtype), scale=scale0,
+                        n_corrections=jnp.zeros((), jnp.int32))
+        return dict(engaged=ext.coupling.engaged,
+                    n_pauses=(jnp.zeros((), jnp.int32) if ext.pause is None
+                              else ext.pause.n_pauses),
+                    q_resume=(jnp.full((K.N_JOINTS,), jnp.nan, q0.dtype) if ext.pause is None
+                              else ext.pause.q_resume),
+                    scale=ext.scale, n_corrections=ext.n_corrections)
 
     def control(carry, inputs):
         step, qdot = inputs
-        q, fstate, progress, filt, belief, spread, q_star, feasible, _ = carry
+        q, fstate, progress, filt, belief, spread, q_star, feasible, _, ext = carry
         q = jnp.clip(q + qdot * dt, lo, hi)
         reading = read(q, qdot, step)
         if estimate:
@@ -232,42 +370,125 @@ def simulate(
             belief, spread = out.mean, out.std
         else:
             belief = q
-        cmd = follower_command(coupling, *reading, config.coupling)
+        if ext is not None and corr is not None:
+            # The offset drifts into the leader reference while engaged (teleop._correction).
+            delta, left = drift_step(ext.drift, dt, corr.drift_speed)
+            on = ext.coupling.engaged
+            delta = jnp.where(on, delta, 0.0)
+            ext = dataclasses.replace(
+                ext, drift=jnp.where(on, left, ext.drift),
+                coupling=dataclasses.replace(
+                    ext.coupling, leader_position=ext.coupling.leader_position + delta))
+        cstate, cconfig = mapping(ext)
+        cmd = follower_command(cstate, *reading, cconfig)
         fstate = follower.step(follower.model, fstate, *cmd)
         tool = follower.tool_pose(follower.model, fstate)
         e_pos, e_rot = goal_error(task, progress.goal, *tool)
-        progress = task_progress_update(task, progress, *tool, dt)
+        moved = task_progress_update(task, progress, *tool, dt)
+        if ext is not None and reconf is not None:
+            # Paused, the task's progress and dwell stand still; the watch scores the belief.
+            progress = _pick(cstate.engaged, moved, progress)
+            grand = D.score_joints(belief, params, reconf.solver.task, reconf.solver.rula).grand
+            ext = dataclasses.replace(ext, pause=watch_update(ext.pause, grand, cstate.engaged,
+                                                              dt, reconf))
+        else:
+            progress = moved
         record = dict(t=step * dt, q=q, q_belief=belief, q_std=spread, q_star=q_star,
                       suggestion_feasible=feasible, grip=reading[0], tool=tool[0],
-                      command=cmd[0], goal=progress.goal + progress.done,
+                      command=cmd[0], command_rotation=cmd[1],
+                      goal=progress.goal + progress.done,
                       goal_position_error=e_pos, goal_rotation_error=e_rot,
-                      robot_q=follower.joints(follower.model, fstate))
-        carry = (q, fstate, progress, filt, belief, spread, q_star, feasible, reading)
+                      robot_q=follower.joints(follower.model, fstate), **extra_record(ext))
+        carry = (q, fstate, progress, filt, belief, spread, q_star, feasible, reading, ext)
         return carry, record
 
+    def decide(ext, k, belief, progress, reading):
+        """The plan period's reconfiguration and coupling-correction decisions."""
+        cstate, cconfig = mapping(ext)
+        goal = progress.goal + progress.done.astype(jnp.int32)
+        if reconf is not None:
+            ps = ext.pause
+            resume = should_resume(ps, belief, reconf)
+            # Re-engage at the leader's reading and the held command: no jump in the command.
+            cstate = coupling_update(cstate, cstate.engaged | resume, reading[0], reading[1],
+                                     cstate.hold_position, cstate.hold_rotation)
+            ps = dataclasses.replace(ps, paused=ps.paused & ~resume,
+                                     high_s=jnp.where(resume, 0.0, ps.high_s))
+            attempt = should_pause(ps, cstate.engaged, progress.done, dt, reconf)
+            cmd_p, cmd_r = follower_pose_command(cstate, reading[0], reading[1], cconfig)
+
+            def solve():
+                tw, dt_rest, _ = rest_path_twists(task, goal, cmd_p, cmd_r, cconfig, reconf.path)
+                q_res, improved, _ = resume_posture(jax.random.fold_in(k_pause, k), belief,
+                                                    params, tw, dt_rest, config.leader, reconf)
+                return q_res, improved
+
+            q_res, improved = _when(attempt, solve, (belief, jnp.asarray(False)))
+            keep = attempt & improved
+            # Pressing the clutch holds the command where it is.
+            cstate = coupling_update(cstate, cstate.engaged & ~keep, reading[0], reading[1],
+                                     cmd_p, cmd_r)
+            ps = dataclasses.replace(
+                ps, since_attempt_s=jnp.where(attempt, 0.0, ps.since_attempt_s),
+                n_pauses=ps.n_pauses + keep.astype(jnp.int32), paused=ps.paused | keep,
+                pause_s=jnp.where(keep, 0.0, ps.pause_s),
+                q_resume=jnp.where(keep, q_res, ps.q_resume))
+            ext = dataclasses.replace(ext, coupling=cstate, pause=ps)
+        if corr is not None:
+            cmd_p, cmd_r = follower_pose_command(cstate, reading[0], reading[1], cconfig)
+            attempt = (cstate.engaged & ~progress.done & (progress.goal != ext.last_goal)
+                       & (ext.n_corrections < corr.max_corrections))
+
+            def choose():
+                res = choose_correction(jax.random.fold_in(k_correct, k), belief, params, task,
+                                        goal, cmd_p, cmd_r, cconfig, config.leader, corr)
+                return res.scale, res.offset, res.improved
+
+            scale, offset, improved = _when(attempt, choose, (ext.scale, jnp.zeros_like(
+                ext.drift), jnp.asarray(False)))
+            apply = attempt & improved
+            # The new scale from the current reading and command on: no jump in the command.
+            indexed = coupling_engage(cstate, reading[0], reading[1], cmd_p, cmd_r)
+            ext = dataclasses.replace(
+                ext, coupling=_pick(apply, indexed, cstate),
+                scale=jnp.where(apply, scale, ext.scale),
+                drift=jnp.where(apply, offset, ext.drift),
+                n_corrections=ext.n_corrections + apply.astype(jnp.int32),
+                last_goal=jnp.where(attempt, progress.goal, ext.last_goal).astype(jnp.int32))
+        return ext
+
     def plan_period(carry, k):
-        q, plan, fstate, progress, filt, belief, spread, reading = carry
+        q, plan, fstate, progress, filt, belief, spread, reading, ext = carry
         target = O.PoseTarget(reading[0], reading[1], config.position_scale,
                               config.rotation_scale, config.epsilon)
         sug: Suggestion = config.suggest(jax.random.fold_in(k_suggest, k), belief, params,
                                          target)
         tool = follower.tool_pose(follower.model, fstate)
-        cmd = follower_command(coupling, *reading, config.coupling)
+        if ext is not None:
+            ext = decide(ext, k, belief, progress, reading)
+        cstate, cconfig = mapping(ext)
+        cmd = follower_command(cstate, *reading, cconfig)
         goal_p, goal_r = current_goal(task, progress)
-        plan = mpc_plan(q, mpc_shift(plan, config.mpc.replan_steps), params, coupling,
-                        config.coupling, goal_p, goal_r, sug.q, alpha, config.mpc,
+        q_star, accept = sug.q, alpha
+        if ext is not None and reconf is not None:
+            # Paused, the person moves to the resume posture; the follower term is constant.
+            q_star = jnp.where(ext.pause.paused, ext.pause.q_resume, sug.q)
+            accept = jnp.where(ext.pause.paused, jnp.ones_like(alpha), alpha)
+        plan = mpc_plan(q, mpc_shift(plan, config.mpc.replan_steps), params, cstate,
+                        cconfig, goal_p, goal_r, q_star, accept, config.mpc,
                         follower_bias=tool[0] - cmd[0], leader=config.leader)
         steps = k * config.steps_per_plan + 1 + jnp.arange(config.steps_per_plan)
         # The plan's velocity in force at each control period (the MPC's own step is longer).
         index = jnp.minimum(jnp.floor(jnp.arange(config.steps_per_plan) * dt
                                       / config.mpc.dt + 1e-9).astype(jnp.int32),
                             config.mpc.horizon - 1)
-        inner = (q, fstate, progress, filt, belief, spread, sug.q, sug.feasible, reading)
+        inner = (q, fstate, progress, filt, belief, spread, sug.q, sug.feasible, reading, ext)
         inner, record = jax.lax.scan(control, inner, (steps, plan[index]))
-        q, fstate, progress, filt, belief, spread, _, _, reading = inner
-        return (q, plan, fstate, progress, filt, belief, spread, reading), record
+        q, fstate, progress, filt, belief, spread, _, _, reading, ext = inner
+        return (q, plan, fstate, progress, filt, belief, spread, reading, ext), record
 
-    carry = (q0, plan0, fstate, task_progress_init(q0.dtype), filt, belief, spread, reading0)
+    carry = (q0, plan0, fstate, task_progress_init(q0.dtype), filt, belief, spread, reading0,
+             ext0)
     _, record = jax.lax.scan(plan_period, carry, jnp.arange(config.n_plans))
     n_steps = config.n_plans * config.steps_per_plan
     record = jax.tree.map(lambda x: x.reshape((n_steps, *x.shape[2:])), record)
@@ -307,10 +528,16 @@ def _batched(key, q0, params, task, alpha, follower, config, follower_start):
         key, q0, params, task, alpha, follower, config, follower_start)
 
 
+def _batched_configs(key, q0, params, task, alpha, follower, config, follower_start):
+    return jax.vmap(simulate, in_axes=(0, 0, 0, 0, 0, None, 0, 0))(
+        key, q0, params, task, alpha, follower, config, follower_start)
+
+
 # MJX's kernels run over a hundredfold slower under the CPU fusion emitters of jaxlib < 0.11, and
 # the lock-on IK compiles faster without them (estimation._xla): a whole-program option.
 _simulate_jit = jax.jit(simulate, compiler_options=no_fusion_emitters())
 _simulate_batch = jax.jit(_batched, compiler_options=no_fusion_emitters())
+_simulate_batch_configs = jax.jit(_batched_configs, compiler_options=no_fusion_emitters())
 
 
 def simulate_jit(key, q0, params, task, alpha, follower, config=None,
@@ -323,13 +550,37 @@ def simulate_jit(key, q0, params, task, alpha, follower, config=None,
 
 
 def simulate_batch(key, q0, params, task, alpha, follower, config=None,
-                   follower_start=None) -> TeleopRun:
+                   follower_start=None, config_batched: bool = False) -> TeleopRun:
     """A batch of runs in one program: :func:`simulate` vmapped over ``key`` (n,), ``q0``
     (n, 10), ``params`` (leaves with a leading n), ``task`` (leaves with a leading n) and
     ``alpha`` (n,), and ``follower_start`` (leaves with a leading n, or None), with one
     ``follower`` and ``config``. Returns a :class:`TeleopRun` whose every field has a leading
-    n."""
+    n.
+
+    ``config_batched``: every traced leaf of ``config`` has a leading n too (configs of one
+    structure stacked leaf by leaf, :func:`stack_configs`), so runs with different settings,
+    e.g. ``PauseConfig.max_pauses`` 0 or 3, share the program."""
     config = LoopConfig() if config is None else config
+    if config_batched:
+        return _simulate_batch_configs(key, q0, params, task, alpha, follower, config,
+                                       follower_start)
     _check_rates(config)
     return _simulate_batch(key, q0, params, task, alpha, follower, config, follower_start)
+
+
+def stack_configs(configs) -> LoopConfig:
+    """``LoopConfig``s of one structure (the same static fields) stacked leaf by leaf along a
+    new leading axis, for ``simulate_batch(..., config_batched=True)``."""
+    configs = list(configs)
+    if not configs:
+        raise ValueError("stack_configs needs at least one LoopConfig")
+    structure = jax.tree.structure(configs[0])
+    for c in configs[1:]:
+        if jax.tree.structure(c) != structure:
+            raise ValueError("stack_configs: the configs differ in their static fields or in "
+                             "which corrections they have (reconfigure, correction)")
+    for c in configs:
+        _check_rates(c)
+    # JAX arrays: the configs' checks look at NumPy values only (one example's shapes).
+    return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *configs)
 

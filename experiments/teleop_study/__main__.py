@@ -1,4 +1,6 @@
-"""``python -m experiments.teleop_study [--quick] [--out DIR] [--seed S] [--no-video]``."""
+"""``python -m experiments.teleop_study [--quick] [--out DIR] [--seed S] [--no-video]``, and
+``--corrections [--posture true|estimate] [--follower ideal|mjx]``: the comparison of the
+corrections (``corrections.py``) in place of the main study."""
 
 from __future__ import annotations
 
@@ -22,10 +24,19 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--people", type=int, default=None, help="simulated people (default 2)")
     ap.add_argument("--no-video", action="store_true", help="skip the rendered video")
+    ap.add_argument("--corrections", action="store_true",
+                    help="compare the corrections (none, suggestion, reconfiguration, coupling) "
+                         "-> corrections.md/json/png")
+    ap.add_argument("--posture", choices=("true", "estimate"), default="true",
+                    help="with --corrections: the posture the system sees (default true)")
+    ap.add_argument("--follower", choices=("ideal", "mjx"), default="ideal",
+                    help="with --corrections: the follower (default ideal)")
     args = ap.parse_args(argv)
     if args.people is not None and args.people < 1:
         print("teleop_study: error: --people must be >= 1", file=sys.stderr)
         return 2
+    if args.corrections:
+        return _corrections(args)
 
     from ..common.cache import use_compilation_cache
     from .report import figures, summarise, write_outputs
@@ -59,6 +70,23 @@ def main(argv=None) -> int:
         from .video import render_run_video
 
         print(render_run_video(rows, cfg, args.out / "teleop_run.mp4", seconds=10.0))
+    return 0
+
+
+def _corrections(args) -> int:
+    from ..common.cache import use_compilation_cache
+    from . import corrections as C
+
+    use_compilation_cache()
+    cfg = C.CorrectionsConfig.quick() if args.quick else C.CorrectionsConfig()
+    cfg = dataclasses.replace(cfg, seed=args.seed, posture=args.posture, follower=args.follower,
+                              **({} if args.people is None else {"n_people": args.people}))
+    try:
+        paths = C.main(cfg, args.out, args.quick)
+    except (ValueError, OSError) as exc:
+        print(f"teleop_study: error: {exc}", file=sys.stderr)
+        return 2
+    print("wrote " + ", ".join(str(p) for p in paths))
     return 0
 
 
