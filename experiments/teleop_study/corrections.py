@@ -8,12 +8,13 @@ people.
 correction, per task) under ``--out``.
 
 Every correction is one setting of one program: the loop is compiled once with the CEM
-suggestion, ``LoopConfig.reconfigure`` and ``LoopConfig.correction`` all present, and each run
-turns them on or off by traced numbers (``alpha``, ``PauseConfig.max_pauses``,
-``CorrectionConfig.max_corrections``), the configs stacked per run
-(``teleop.simulate_batch(..., config_batched=True)``). The people start as in the main study
-(the hand where the task's path is centred in the leader's workspace, the posture nearest their
-preferred one).
+suggestion, ``LoopConfig.reconfigure`` and ``LoopConfig.correction`` all present, and each
+correction turns them on or off by traced numbers (``alpha``, ``PauseConfig.max_pauses``,
+``CorrectionConfig.max_corrections``; ``teleop.simulate_batch(..., config_batched=True)``). Each
+correction is one batch of every task and person (the same shapes, so no new compile), so that
+a batch's solvers run only at the plan periods where its own runs need them. The people start
+as in the main study (the hand where the task's path is centred in the leader's workspace, the
+posture nearest their preferred one), with the same keys under every correction.
 """
 
 from __future__ import annotations
@@ -91,56 +92,65 @@ def loop_config(cfg: CorrectionsConfig, correction: str) -> T.LoopConfig:
         correction=T.CorrectionConfig(max_corrections=corrections))
 
 
-def run_corrections(cfg: CorrectionsConfig) -> tuple[list[dict], float]:
-    """Every task x correction x person in one batch: per-run summaries and the wall time."""
+def run_corrections(cfg: CorrectionsConfig, on_correction=None) -> tuple[list[dict], dict]:
+    """Every task x person for each correction, one batch per correction (the same program:
+    every batch has the same shapes), so that a batch's solvers run only where its own runs
+    need them. Returns per-run summaries and the wall time per correction (s, the first
+    includes the compile). ``on_correction(rows, walls)`` is called after each batch."""
     people = make_participants(seed=cfg.seed, n=max(cfg.n_people, 1))[:cfg.n_people]
     tasks, counts, starts = make_tasks(cfg.tasks)
     follower = make_follower(_as_study(cfg))
-    grid = [(i, c, k) for i in range(len(cfg.tasks)) for c in cfg.corrections
-            for k in range(len(people))]
-    it = np.array([i for i, _, _ in grid])
-    kp = np.array([k for _, _, k in grid])
+    grid = [(i, k) for i in range(len(cfg.tasks)) for k in range(len(people))]
+    it = np.array([i for i, _ in grid])
+    kp = np.array([k for _, k in grid])
     params = jax.tree.map(lambda *xs: jnp.stack(xs), *[p.params for p in people])
     params_b = jax.tree.map(lambda x: x[kp], params)
     task_b = jax.tree.map(lambda x: jnp.asarray(x)[it], tasks)
     q0 = jnp.stack([start_posture(jnp.asarray(people[k].q_pref), people[k].params,
                                   jnp.asarray(start_grip(tasks.positions[i], counts[i],
                                                          starts[i])))
-                    for i, _, k in grid])
+                    for i, k in grid])
     f_start = [follower.start_at(follower.model, starts[i], T.FOLLOWER_HOME_ROTATION)
                for i in range(len(cfg.tasks))]
     f_start = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *f_start)
     f_start = jax.tree.map(lambda x: x[it], f_start)
-    alpha = jnp.asarray([CORRECTIONS[c][0] for _, c, _ in grid])
-    configs = T.stack_configs([loop_config(cfg, c) for _, c, _ in grid])
-    # The same key for every correction of a (task, person): the same sensing noise and the
-    # same suggestion samples, so the corrections differ only by what they do.
+    # The same key for a (task, person) under every correction: the same sensing noise and
+    # suggestion samples, so the corrections differ only by what they do.
     keys = jnp.stack([jax.random.fold_in(jax.random.key(cfg.seed), i * 100 + k)
-                      for i, _, k in grid])
-    t0 = time.perf_counter()
-    runs = jax.block_until_ready(T.simulate_batch(keys, q0, params_b, task_b, alpha, follower,
-                                                  configs, f_start, config_batched=True))
-    wall = time.perf_counter() - t0
-    runs = jax.tree.map(np.asarray, runs)
+                      for i, k in grid])
     score = jax.jit(jax.vmap(lambda q, p: D.score_joints(q, p).grand, in_axes=(0, None)))
     dt = 0.01
-    rows = []
-    for n, (i, c, k) in enumerate(grid):
-        run = jax.tree.map(lambda x, n=n: x[n], runs)
-        applied = np.asarray(score(run.q, people[k].params))
-        done = T.completion_time(run, counts[i])
-        until = np.asarray(run.t) <= (done if np.isfinite(done) else np.inf)
-        rows.append(dict(
-            task=cfg.tasks[i], correction=c, person=people[k].name, height=people[k].height,
-            completion_time=done, completed=bool(np.isfinite(done)),
-            goals_reached=int(min(np.max(run.goal), counts[i])), n_goals=counts[i],
-            rula_applied_mean=float(np.mean(applied[until])),
-            share_above_4=float(np.mean(applied[until] > 4)),
-            n_pauses=int(run.n_pauses[-1]), paused_s=float(np.sum(~run.engaged[until]) * dt),
-            n_corrections=int(run.n_corrections[-1]),
-            final_scale=[float(x) for x in run.scale[-1]],
-            estimation_median_deg=float(np.degrees(np.median(np.abs(run.q_belief - run.q))))))
-    return rows, wall
+    rows, walls = [], {}
+    for c in cfg.corrections:
+        alpha = jnp.full(len(grid), CORRECTIONS[c][0])
+        configs = T.stack_configs([loop_config(cfg, c)] * len(grid))
+        t0 = time.perf_counter()
+        runs = jax.block_until_ready(T.simulate_batch(keys, q0, params_b, task_b, alpha,
+                                                      follower, configs, f_start,
+                                                      config_batched=True))
+        walls[c] = time.perf_counter() - t0
+        runs = jax.tree.map(np.asarray, runs)
+        for n, (i, k) in enumerate(grid):
+            run = jax.tree.map(lambda x, n=n: x[n], runs)
+            applied = np.asarray(score(run.q, people[k].params))
+            done = T.completion_time(run, counts[i])
+            until = np.asarray(run.t) <= (done if np.isfinite(done) else np.inf)
+            rows.append(dict(
+                task=cfg.tasks[i], correction=c, person=people[k].name,
+                height=people[k].height, completion_time=done, completed=bool(np.isfinite(done)),
+                goals_reached=int(min(np.max(run.goal), counts[i])), n_goals=counts[i],
+                rula_applied_mean=float(np.mean(applied[until])),
+                share_above_4=float(np.mean(applied[until] > 4)),
+                n_pauses=int(run.n_pauses[-1]),
+                paused_s=float(np.sum(~run.engaged[until]) * dt),
+                n_corrections=int(run.n_corrections[-1]),
+                final_scale=[float(x) for x in run.scale[-1]],
+                estimation_median_deg=float(np.degrees(np.median(np.abs(run.q_belief
+                                                                        - run.q))))))
+        print(f"corrections: {c}: {walls[c]:.0f} s", flush=True)
+        if on_correction is not None:
+            on_correction(rows, walls)
+    return rows, walls
 
 
 def _as_study(cfg: CorrectionsConfig):
@@ -149,7 +159,7 @@ def _as_study(cfg: CorrectionsConfig):
     return StudyConfig(follower=cfg.follower, seed=cfg.seed)
 
 
-def summarise(rows: list[dict], cfg: CorrectionsConfig, wall: float, info: dict) -> dict:
+def summarise(rows: list[dict], cfg: CorrectionsConfig, walls: dict, info: dict) -> dict:
     """Per (task, correction) and per correction over tasks: means over people."""
     def block(rs):
         done = [r["completion_time"] for r in rs if r["completed"]]
@@ -161,12 +171,13 @@ def summarise(rows: list[dict], cfg: CorrectionsConfig, wall: float, info: dict)
                     paused_s=float(np.mean([r["paused_s"] for r in rs])),
                     n_corrections=float(np.mean([r["n_corrections"] for r in rs])))
 
+    done = [c for c in cfg.corrections if any(r["correction"] == c for r in rows)]
     per_task = [dict(task=t, correction=c, **block([r for r in rows if r["task"] == t
                                                     and r["correction"] == c]))
-                for t in cfg.tasks for c in cfg.corrections]
+                for t in cfg.tasks for c in done]
     overall = [dict(correction=c, **block([r for r in rows if r["correction"] == c]))
-               for c in cfg.corrections]
-    return dict(settings=info, wall_s=wall, overall=overall, per_task=per_task, runs=rows)
+               for c in done]
+    return dict(settings=info, wall_s=walls, overall=overall, per_task=per_task, runs=rows)
 
 
 def _f(x, digits=2):
@@ -186,8 +197,9 @@ def markdown(summary: dict) -> str:
         f"stays >= {s['risk_threshold']:g} for {s['hold_s']:g} s (at most 3 pauses, 2 s apart, "
         f"resume within 5 degrees or after 3 s); coupling: scale 0.5-2 per axis, offset up to "
         f"8 cm per axis, drifting in at 2 cm/s, chosen at the start and at each goal (at most "
-        f"8). Run time {s['seconds']:.0f} s (one batch, compile included; load average "
-        f"{s['load_average_1min']:.1f}), {s['date']}.",
+        f"8). Run time {s['seconds']:.0f} s (one batch per correction, one compile; load "
+        f"average {s['load_average_1min']:.1f}), {s['date']}"
+        f"{'; PARTIAL: the corrections not listed are still running' if s['partial'] else ''}.",
         "",
         "Time-averaged exact RULA of the applied posture until the task is done (or the run "
         "ends), and the completion time, which counts the pauses.",
@@ -216,24 +228,24 @@ def markdown(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def figure(summary: dict, cfg: CorrectionsConfig) -> bytes:
+def figure(summary: dict, corrections, tasks) -> bytes:
     """Applied RULA and completion time per correction, grouped by task."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(12.5, 4.0))
-    n_c = len(cfg.corrections)
+    n_c = len(corrections)
     width = 0.8 / n_c
-    x = np.arange(len(cfg.tasks))
+    x = np.arange(len(tasks))
     colours = plt.get_cmap("tab10")
-    for j, c in enumerate(cfg.corrections):
+    for j, c in enumerate(corrections):
         rs = [next(r for r in summary["per_task"] if r["task"] == t and r["correction"] == c)
-              for t in cfg.tasks]
+              for t in tasks]
         for ax, key in zip(axes, ("rula_applied_mean", "completion_time_mean"), strict=True):
             ax.bar(x + (j - (n_c - 1) / 2) * width, [r[key] for r in rs], width,
                    color=colours(j), label=LABEL[c])
     axes[0].set_ylabel("time-averaged exact RULA, applied posture")
     axes[1].set_ylabel("completion time (s), completed runs")
     for ax in axes:
-        ax.set_xticks(x, cfg.tasks)
+        ax.set_xticks(x, tasks)
     axes[0].set_ylim(1, None)
     axes[1].legend(fontsize=7, loc="upper left")
     fig.suptitle(f"corrections compared ({summary['settings']['posture']} posture, "
@@ -243,19 +255,25 @@ def figure(summary: dict, cfg: CorrectionsConfig) -> bytes:
 
 
 def main(cfg: CorrectionsConfig, out, quick: bool) -> list:
-    """Run, summarise and write the comparison; returns the paths written."""
+    """Run, summarise and write the comparison (after each correction, so a long run keeps
+    what it finished); returns the paths written."""
     t0 = time.perf_counter()
-    rows, wall = run_corrections(cfg)
     people = make_participants(seed=cfg.seed, n=max(cfg.n_people, 1))[:cfg.n_people]
-    info = dict(tasks=list(cfg.tasks), corrections=list(cfg.corrections), posture=cfg.posture,
-                n_people=cfg.n_people, heights=[p.height for p in people],
-                duration_s=cfg.n_plans * 0.1, follower={"mjx": "KUKA LWR-4 in MuJoCo MJX",
-                                                        "ideal": "ideal"}[cfg.follower],
-                cem=f"{cfg.cem_samples} x {cfg.cem_iters}", risk_threshold=cfg.risk_threshold,
-                hold_s=cfg.hold_s, quick=quick, seconds=time.perf_counter() - t0,
-                load_average_1min=os.getloadavg()[0],
-                date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
-    summary = summarise(rows, cfg, wall, info)
-    return write_files(out, {"corrections.json": to_json(_clean(summary)),
-                             "corrections.md": markdown(summary),
-                             "corrections.png": figure(summary, cfg)})
+
+    def write(rows, walls, partial):
+        info = dict(tasks=list(cfg.tasks), corrections=list(cfg.corrections),
+                    posture=cfg.posture, n_people=cfg.n_people,
+                    heights=[p.height for p in people], duration_s=cfg.n_plans * 0.1,
+                    follower={"mjx": "KUKA LWR-4 in MuJoCo MJX", "ideal": "ideal"}[cfg.follower],
+                    cem=f"{cfg.cem_samples} x {cfg.cem_iters}", risk_threshold=cfg.risk_threshold,
+                    hold_s=cfg.hold_s, quick=quick, seconds=time.perf_counter() - t0,
+                    load_average_1min=os.getloadavg()[0], partial=partial,
+                    date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
+        summary = summarise(rows, cfg, walls, info)
+        done = [c for c in cfg.corrections if c in walls]
+        return write_files(out, {"corrections.json": to_json(_clean(summary)),
+                                 "corrections.md": markdown(summary),
+                                 "corrections.png": figure(summary, done, cfg.tasks)})
+
+    rows, walls = run_corrections(cfg, on_correction=lambda r, w: write(r, w, True))
+    return write(rows, walls, False)
