@@ -111,7 +111,6 @@ from ._loop import (
     simulate,
     simulate_batch,
     simulate_jit,
-    stack_configs,
 )
 from ._pause import (
     PauseConfig,
@@ -262,7 +261,6 @@ __all__: list[str] = [
     "simulate_batch",
     "simulate_jit",
     "so3_exp",
-    "stack_configs",
     "step_scores",
     "table_height",
     "task_progress_init",

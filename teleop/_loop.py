@@ -36,7 +36,7 @@ program it was, bit for bit):
 Their solvers run inside the scan only at the plan periods that need them (a one-trip
 ``lax.while_loop``, which under ``vmap`` runs when some run of the batch needs it); their counts
 (``max_pauses``, ``max_corrections``) are traced, so runs with and without either share one
-program (``simulate_batch(..., config_batched=True)``).
+compiled program.
 """
 
 from __future__ import annotations
@@ -91,7 +91,6 @@ from ._task import (
 
 __all__ = [
     "LoopConfig", "TeleopRun", "default_filter", "simulate", "simulate_batch", "simulate_jit",
-    "stack_configs",
 ]
 
 _static = dict(static=True)
@@ -528,16 +527,10 @@ def _batched(key, q0, params, task, alpha, follower, config, follower_start):
         key, q0, params, task, alpha, follower, config, follower_start)
 
 
-def _batched_configs(key, q0, params, task, alpha, follower, config, follower_start):
-    return jax.vmap(simulate, in_axes=(0, 0, 0, 0, 0, None, 0, 0))(
-        key, q0, params, task, alpha, follower, config, follower_start)
-
-
 # MJX's kernels run over a hundredfold slower under the CPU fusion emitters of jaxlib < 0.11, and
 # the lock-on IK compiles faster without them (estimation._xla): a whole-program option.
 _simulate_jit = jax.jit(simulate, compiler_options=no_fusion_emitters())
 _simulate_batch = jax.jit(_batched, compiler_options=no_fusion_emitters())
-_simulate_batch_configs = jax.jit(_batched_configs, compiler_options=no_fusion_emitters())
 
 
 def simulate_jit(key, q0, params, task, alpha, follower, config=None,
@@ -550,37 +543,13 @@ def simulate_jit(key, q0, params, task, alpha, follower, config=None,
 
 
 def simulate_batch(key, q0, params, task, alpha, follower, config=None,
-                   follower_start=None, config_batched: bool = False) -> TeleopRun:
+                   follower_start=None) -> TeleopRun:
     """A batch of runs in one program: :func:`simulate` vmapped over ``key`` (n,), ``q0``
     (n, 10), ``params`` (leaves with a leading n), ``task`` (leaves with a leading n) and
     ``alpha`` (n,), and ``follower_start`` (leaves with a leading n, or None), with one
     ``follower`` and ``config``. Returns a :class:`TeleopRun` whose every field has a leading
-    n.
-
-    ``config_batched``: every traced leaf of ``config`` has a leading n too (configs of one
-    structure stacked leaf by leaf, :func:`stack_configs`), so runs with different settings,
-    e.g. ``PauseConfig.max_pauses`` 0 or 3, share the program."""
+    n. ``config``'s numbers are traced: a batch with other numbers (e.g. ``max_pauses`` 0 or
+    3) reuses the program."""
     config = LoopConfig() if config is None else config
-    if config_batched:
-        return _simulate_batch_configs(key, q0, params, task, alpha, follower, config,
-                                       follower_start)
     _check_rates(config)
     return _simulate_batch(key, q0, params, task, alpha, follower, config, follower_start)
-
-
-def stack_configs(configs) -> LoopConfig:
-    """``LoopConfig``s of one structure (the same static fields) stacked leaf by leaf along a
-    new leading axis, for ``simulate_batch(..., config_batched=True)``."""
-    configs = list(configs)
-    if not configs:
-        raise ValueError("stack_configs needs at least one LoopConfig")
-    structure = jax.tree.structure(configs[0])
-    for c in configs[1:]:
-        if jax.tree.structure(c) != structure:
-            raise ValueError("stack_configs: the configs differ in their static fields or in "
-                             "which corrections they have (reconfigure, correction)")
-    for c in configs:
-        _check_rates(c)
-    # JAX arrays: the configs' checks look at NumPy values only (one example's shapes).
-    return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *configs)
-

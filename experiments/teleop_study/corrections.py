@@ -10,7 +10,7 @@ correction, per task) under ``--out``.
 Every correction is one setting of one program: the loop is compiled once with the CEM
 suggestion, ``LoopConfig.reconfigure`` and ``LoopConfig.correction`` all present, and each
 correction turns them on or off by traced numbers (``alpha``, ``PauseConfig.max_pauses``,
-``CorrectionConfig.max_corrections``; ``teleop.simulate_batch(..., config_batched=True)``). Each
+``CorrectionConfig.max_corrections``, arguments of the compiled ``teleop.simulate_batch``). Each
 correction is one batch of every task and person (the same shapes, so no new compile), so that
 a batch's solvers run only at the plan periods where its own runs need them. The people start
 as in the main study (the hand where the task's path is centred in the leader's workspace, the
@@ -123,11 +123,9 @@ def run_corrections(cfg: CorrectionsConfig, on_correction=None) -> tuple[list[di
     rows, walls = [], {}
     for c in cfg.corrections:
         alpha = jnp.full(len(grid), CORRECTIONS[c][0])
-        configs = T.stack_configs([loop_config(cfg, c)] * len(grid))
         t0 = time.perf_counter()
         runs = jax.block_until_ready(T.simulate_batch(keys, q0, params_b, task_b, alpha,
-                                                      follower, configs, f_start,
-                                                      config_batched=True))
+                                                      follower, loop_config(cfg, c), f_start))
         walls[c] = time.perf_counter() - t0
         runs = jax.tree.map(np.asarray, runs)
         for n, (i, k) in enumerate(grid):
