@@ -88,7 +88,7 @@ class CorrectionConfig:
         task: ``dula_jax.TaskParams`` of exact RULA. rula: its ``RulaConfig``.
     """
 
-    max_corrections: int | Array = 8
+    max_corrections: int | float | Array = 8
     scale_lower: ArrayLike = dataclasses.field(default_factory=lambda: _vec(0.5))
     scale_upper: ArrayLike = dataclasses.field(default_factory=lambda: _vec(2.0))
     offset_max: ArrayLike = dataclasses.field(default_factory=lambda: _vec(0.08))

@@ -87,7 +87,7 @@ class PauseConfig:
     risk_threshold: float | Array = 5.0
     hold_s: float | Array = 1.0
     min_interval_s: float | Array = 2.0
-    max_pauses: int | Array = 3
+    max_pauses: int | float | Array = 3
     resume_tolerance: float | Array = math.radians(5.0)
     max_pause_s: float | Array = 3.0
     method: str = dataclasses.field(default="cem", metadata=dict(static=True))

@@ -21,8 +21,8 @@ import optimize as O
 import teleop as T
 
 DT = 0.01
-# The arm stretched forward and out: the reach/place path at 1:1 asks for more of it.
-Q_REACH = np.asarray(C.Q0) + np.radians([10.0, 0, 0, 35.0, 25.0, 0, -35.0, 0, 0, 0])
+# The risky posture of the reconfiguration's test (RULA 5, the path inside the workspace).
+Q_REACH = np.asarray(C.Q0) + np.radians([15.0, 11, -11, -5, 24, 18, 23, 26, -14, 9])
 CONFIG = T.CorrectionConfig(path=T.RestPathConfig(n_steps=24),
                             cem=O.CEMConfig(n_samples=48, n_elite=8, n_iters=5))
 

@@ -26,9 +26,9 @@ import teleop as T
 
 DT = 0.01
 HOLD_S = 0.5
-# A posture of high risk whose hand still has the reach/place path inside the leader's
-# workspace: the trunk bent forward and the arm raised and turned out.
-Q_RISKY = np.asarray(C.Q0) + np.radians([25.0, 0, 10.0, 25.0, 20.0, 20.0, -20.0, 0, 15.0, 0])
+# A posture of RULA 5 whose hand still has the reach/place path inside the leader's
+# workspace: trunk bent and turned, the arm out to the side, the wrist bent and turned.
+Q_RISKY = np.asarray(C.Q0) + np.radians([15.0, 11, -11, -5, 24, 18, 23, 26, -14, 9])
 
 
 def _watch(grand, dt, config):
