@@ -73,9 +73,12 @@ SIMULATE = jax.jit(lambda k, q0, alpha, cfg: T.simulate(k, q0, PARAMS, TASK, alp
 
 
 if __name__ == "__main__":
-    # Write the frozen run: python tests/teleop_loop_cases.py PATH (float64, as the tests).
+    # Write the frozen run in float64, as the tests run it (the module's arrays are made at
+    # import, so x64 must be on before it):
+    #   JAX_ENABLE_X64=1 python tests/teleop_loop_cases.py PATH
     import sys
 
-    jax.config.update("jax_enable_x64", True)
+    if not jax.config.jax_enable_x64:
+        sys.exit("set JAX_ENABLE_X64=1: the tests run in float64")
     jax.config.update("jax_numpy_rank_promotion", "raise")
     np.savez_compressed(sys.argv[1], **golden_run())

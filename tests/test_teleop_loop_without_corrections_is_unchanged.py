@@ -6,7 +6,8 @@ fcc200d (the last without them) on ``teleop_loop_cases.golden_run``'s case: the 
 task, the ideal follower, the true posture, a fixed suggestion, alpha 0.5, 1.5 s. The comparison
 is exact (``assert_array_equal``): the same program on the same XLA build gives the same bits.
 A new XLA build or CPU may round differently; then the file is written again from that commit
-(``python tests/teleop_loop_cases.py PATH`` with that commit's ``teleop`` first on the path).
+(``JAX_ENABLE_X64=1 python tests/teleop_loop_cases.py PATH`` with that commit's ``teleop``
+first on the path, run from outside the checkout).
 """
 
 from __future__ import annotations
