@@ -36,18 +36,21 @@ from ..estimation_study.synthetic_motion import make_participants
 from .report import _clean
 from .run import TASKS, make_follower, make_tasks, start_grip, start_posture
 
-# name: (alpha, max_pauses, max_corrections)
+# name: (alpha, max_pauses, max_corrections, the pause's RULA threshold)
 CORRECTIONS = {
-    "none": (0.0, 0, 0),
-    "suggestion": (0.75, 0, 0),
-    "reconfiguration": (0.0, 3, 0),
-    "coupling": (0.0, 0, 8),
-    "suggestion+reconfiguration": (0.75, 3, 0),
-    "suggestion+coupling": (0.75, 0, 8),
+    "none": (0.0, 0, 0, 5.0),
+    "suggestion": (0.75, 0, 0, 5.0),
+    "reconfiguration": (0.0, 3, 0, 5.0),
+    "reconfiguration-4": (0.0, 3, 0, 4.0),
+    "coupling": (0.0, 0, 8, 5.0),
+    "suggestion+reconfiguration-4": (0.75, 3, 0, 4.0),
+    "suggestion+coupling": (0.75, 0, 8, 5.0),
 }
 LABEL = {"none": "none (alpha 0)", "suggestion": "suggestion (alpha 0.75)",
-         "reconfiguration": "reconfiguration (Eq. 7)", "coupling": "coupling scale/offset",
-         "suggestion+reconfiguration": "suggestion + reconfiguration",
+         "reconfiguration": "reconfiguration (Eq. 7, RULA >= 5)",
+         "reconfiguration-4": "reconfiguration (Eq. 7, RULA >= 4)",
+         "coupling": "coupling scale/offset",
+         "suggestion+reconfiguration-4": "suggestion + reconfiguration (RULA >= 4)",
          "suggestion+coupling": "suggestion + coupling"}
 
 
@@ -64,7 +67,6 @@ class CorrectionsConfig:
     cem_samples: int = 1000
     cem_iters: int = 8
     follower: str = "ideal"
-    risk_threshold: float = 5.0
     hold_s: float = 0.5
     seed: int = 0
 
@@ -82,12 +84,12 @@ class CorrectionsConfig:
 
 def loop_config(cfg: CorrectionsConfig, correction: str) -> T.LoopConfig:
     """The loop's settings for one correction (one program for all of them)."""
-    _, pauses, corrections = CORRECTIONS[correction]
+    _, pauses, corrections, threshold = CORRECTIONS[correction]
     return T.LoopConfig(
         n_plans=cfg.n_plans, posture=cfg.posture,
         suggest=T.cem_suggestion(cfg.cem_samples, cfg.cem_iters),
         filter=T.default_filter(cfg.n_particles),
-        reconfigure=T.PauseConfig(max_pauses=pauses, risk_threshold=cfg.risk_threshold,
+        reconfigure=T.PauseConfig(max_pauses=pauses, risk_threshold=threshold,
                                   hold_s=cfg.hold_s),
         correction=T.CorrectionConfig(max_corrections=corrections))
 
@@ -192,7 +194,7 @@ def markdown(summary: dict) -> str:
         f"{', '.join(f'{h:.2f}' for h in s['heights'])} m); {s['duration_s']:g} s per run at "
         f"100 Hz, re-plans at 10 Hz; posture source: {s['posture']}; follower: {s['follower']}; "
         f"CEM suggestions {s['cem']}. Reconfiguration: pause when the exact RULA of the belief "
-        f"stays >= {s['risk_threshold']:g} for {s['hold_s']:g} s (at most 3 pauses, 2 s apart, "
+        f"stays at or above the threshold for {s['hold_s']:g} s (at most 3 pauses, 2 s apart, "
         f"resume within 5 degrees or after 3 s); coupling: scale 0.5-2 per axis, offset up to "
         f"8 cm per axis, drifting in at 2 cm/s, chosen at the start and at each goal (at most "
         f"8). Run time {s['seconds']:.0f} s (one batch per correction, one compile; load "
@@ -263,8 +265,8 @@ def main(cfg: CorrectionsConfig, out, quick: bool) -> list:
                     posture=cfg.posture, n_people=cfg.n_people,
                     heights=[p.height for p in people], duration_s=cfg.n_plans * 0.1,
                     follower={"mjx": "KUKA LWR-4 in MuJoCo MJX", "ideal": "ideal"}[cfg.follower],
-                    cem=f"{cfg.cem_samples} x {cfg.cem_iters}", risk_threshold=cfg.risk_threshold,
-                    hold_s=cfg.hold_s, quick=quick, seconds=time.perf_counter() - t0,
+                    cem=f"{cfg.cem_samples} x {cfg.cem_iters}", hold_s=cfg.hold_s, quick=quick,
+                    seconds=time.perf_counter() - t0,
                     load_average_1min=os.getloadavg()[0], partial=partial,
                     date=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))
         summary = summarise(rows, cfg, walls, info)
