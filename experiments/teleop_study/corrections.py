@@ -247,10 +247,12 @@ def figure(summary: dict, corrections, tasks) -> bytes:
     for ax in axes:
         ax.set_xticks(x, tasks)
     axes[0].set_ylim(1, None)
-    axes[1].legend(fontsize=7, loc="upper left")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(n_c, 4), fontsize=8,
+               frameon=False)
     fig.suptitle(f"corrections compared ({summary['settings']['posture']} posture, "
-                 f"{summary['settings']['follower']} follower)")
-    fig.tight_layout()
+                 f"{summary['settings']['follower']} follower); no bar: no run completed")
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
     return png(fig, dpi=110)
 
 
