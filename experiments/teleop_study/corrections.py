@@ -240,7 +240,8 @@ def figure(summary: dict, corrections, tasks) -> bytes:
         rs = [next(r for r in summary["per_task"] if r["task"] == t and r["correction"] == c)
               for t in tasks]
         for ax, key in zip(axes, ("rula_applied_mean", "completion_time_mean"), strict=True):
-            ax.bar(x + (j - (n_c - 1) / 2) * width, [r[key] for r in rs], width,
+            values = [np.nan if r[key] is None else r[key] for r in rs]  # None: from JSON
+            ax.bar(x + (j - (n_c - 1) / 2) * width, values, width,
                    color=colours(j), label=LABEL[c])
     axes[0].set_ylabel("time-averaged exact RULA, applied posture")
     axes[1].set_ylabel("completion time (s), completed runs")
