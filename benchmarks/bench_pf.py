@@ -8,7 +8,7 @@ imported), all float32 and the same model:
 - ``reference``: the filter written the straightforward way, as it was first written: a
   row-major bootstrap step (``_reference_step`` below), the per-posture likelihood
   ``-0.5 |r|^2`` of the IK's residual and ``kinematics.is_valid`` vmapped over (n_particles, 10)
-  rows, ``jax.random.normal`` noise;
+  rows, ``jax.random.normal`` noise, resampling by a binary search (``_searchsorted_resample``);
 - ``run_particle_filter`` with XLA's CPU fusion emitters on (jaxlib's default);
 - ``run_particle_filter`` with them off (``--xla_cpu_use_fusion_emitters=false``, docs/design.md
   section 9).
@@ -38,12 +38,27 @@ GOAL = {5000: 20.0}
 FUSION_OFF = "--xla_cpu_use_fusion_emitters=false"
 
 
+def _searchsorted_resample(key, log_weights):
+    """Systematic resampling by a binary search of the points in the cdf, as first written
+    (``estimation._smc.systematic_resample`` gives the same indices without the search)."""
+    import jax
+    import jax.numpy as jnp
+
+    from estimation._smc import normalize_log_weights
+
+    n = log_weights.shape[0]
+    lw, _ = normalize_log_weights(log_weights)
+    cdf = jnp.cumsum(jnp.exp(lw))
+    u = (jax.random.uniform(key, (), cdf.dtype) + jnp.arange(n, dtype=cdf.dtype)) / n
+    return jnp.clip(jnp.searchsorted(cdf, u, side="right", method="scan_unrolled"), 0, n - 1)
+
+
 def _reference_step(key, q, qdot, log_weights, dt, config, loglik, valid):
     """One predict-weight-resample step on row-major (n_particles, 10) particles."""
     import jax
     import jax.numpy as jnp
 
-    from estimation._smc import effective_sample_size, normalize_log_weights, systematic_resample
+    from estimation._smc import effective_sample_size, normalize_log_weights
 
     k_pred, k_res = jax.random.split(key)
     ka, kq = jax.random.split(k_pred)
@@ -62,7 +77,7 @@ def _reference_step(key, q, qdot, log_weights, dt, config, loglik, valid):
 
     def resample(args):
         a, b, lw = args
-        idx = systematic_resample(k_res, lw)
+        idx = _searchsorted_resample(k_res, lw)
         return a[idx], b[idx], jnp.full_like(lw, -jnp.log(jnp.asarray(n, lw.dtype)))
 
     out = jax.lax.cond(ess < jnp.asarray(config.resample_threshold, ess.dtype) * n, resample,

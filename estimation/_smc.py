@@ -52,7 +52,21 @@ def systematic_resample(
 ) -> Int[Array, "n_particles"]:
     """Ancestor indices by systematic resampling: one uniform offset, ``n`` evenly spaced points.
 
-    Index ``i`` is drawn ``floor(n w_i)`` or ``ceil(n w_i)`` times (low variance, O(n log n)).
+    Index ``i`` is drawn ``floor(n w_i)`` or ``ceil(n w_i)`` times (low variance). The result
+    is, index for index, ``searchsorted(cdf, u, side="right")`` (clipped to ``n - 1``) of the
+    points ``u_j = (r + j) / n``, ``r ~ U[0, 1)``, in the weights' cumulative sum ``cdf``, but
+    it is computed without a search: ancestor ``j`` is the number of particles ``i`` with
+    ``cdf_i <= u_j``, i.e. with ``first_i <= j``, where ``first_i`` is the first point at or
+    above ``cdf_i``. ``first_i`` is ``ceil(n cdf_i - r)`` up to rounding, made exact by
+    comparing with the points themselves (computed as above, and non-decreasing in ``j``); the
+    counts of the ``first_i`` and their cumulative sum give every ancestor. A binary search
+    compiles on XLA's CPU backend to one gather per halving (13 at 5,000 particles), which was
+    most of a filter step; this is a few elementwise passes, one scatter and two cumulative sums.
+
+    The rounding of ``ceil(n cdf_i - r)`` and of the points is below ``n 2^-22`` index units in
+    float32 (``n 2^-51`` in float64), so the estimate is within one of ``first_i`` for fewer than
+    2^21 particles; two correction passes each way are made.
+    ``tests/test_systematic_resample_matches_searchsorted.py`` checks it against the search.
 
     Example:
         >>> import jax, jax.numpy as jnp
@@ -63,6 +77,17 @@ def systematic_resample(
     n = log_weights.shape[0]
     lw, _ = normalize_log_weights(log_weights)
     cdf = jnp.cumsum(jnp.exp(lw))
-    u = (jax.random.uniform(key, (), cdf.dtype) + jnp.arange(n, dtype=cdf.dtype)) / n
-    # Rounding can leave cdf[-1] slightly below 1: clip so the last point maps to a real index.
-    return jnp.clip(jnp.searchsorted(cdf, u, side="right", method="scan_unrolled"), 0, n - 1)
+    r = jax.random.uniform(key, (), cdf.dtype)
+
+    def point(j):  # u_j, as the search's points are computed
+        return (r + j.astype(cdf.dtype)) / n
+
+    first = jnp.clip(jnp.ceil(cdf * n - r), 0, n).astype(jnp.int32)
+    for _ in range(2):
+        first = jnp.where((first > 0) & (point(first - 1) >= cdf), first - 1, first)
+    for _ in range(2):
+        first = jnp.where((first < n) & (point(first) < cdf), first + 1, first)
+    # first == n (cdf_i above every point) lands in the extra last bin, which no ancestor counts.
+    counts = jnp.zeros(n + 1, jnp.int32).at[first].add(1, mode="drop")
+    # Rounding can leave cdf[-1] slightly below the last points: clip to a real index.
+    return jnp.clip(jnp.cumsum(counts[:n]), 0, n - 1)
