@@ -61,7 +61,7 @@ def systematic_resample(
     comparing with the points themselves (computed as above, and non-decreasing in ``j``); the
     counts of the ``first_i`` and their cumulative sum give every ancestor. A binary search
     compiles on XLA's CPU backend to one gather per halving (13 at 5,000 particles), which was
-    most of a filter step; this is a few elementwise passes, one scatter and two cumulative sums.
+    most of a filter step; this is a few elementwise passes, one scatter and two prefix sums.
 
     The rounding of ``ceil(n cdf_i - r)`` and of the points is below ``n 2^-22`` index units in
     float32 (``n 2^-51`` in float64), so the estimate is within one of ``first_i`` for fewer than
@@ -89,5 +89,8 @@ def systematic_resample(
         first = jnp.where((first < n) & (point(first) < cdf), first + 1, first)
     # first == n (cdf_i above every point) lands in the extra last bin, which no ancestor counts.
     counts = jnp.zeros(n + 1, jnp.int32).at[first].add(1, mode="drop")
-    # Rounding can leave cdf[-1] slightly below the last points: clip to a real index.
-    return jnp.clip(jnp.cumsum(counts[:n]), 0, n - 1)
+    # Integer sums, so any order is exact: the associative scan is elementwise passes, 3x faster
+    # here than jnp.cumsum's reduce-window. Rounding can leave cdf[-1] slightly below the last
+    # points: clip to a real index.
+    ancestors = jax.lax.associative_scan(jnp.add, counts[:n])
+    return jnp.clip(ancestors, 0, n - 1)
