@@ -17,6 +17,11 @@ Both wall-clock and process CPU time are reported: the machine is shared, and on
 the CPU-time rate (steps per CPU-second) is the steadier figure. The RULA histogram is left out
 unless ``--risk``. Goal: 20x real time (2,000 steps/s) with 5,000 particles.
 
+``--floor``: the cost of the calibration's spread floor: ``WORKING_POSTURE_FILTER`` without
+its spread floor (``spread=None``, the shipped filter before it) beside the shipped filter
+(with ``NullSpaceSpread``), fusion on, in alternating fresh processes (twice each; the better
+of each pair is kept), with the machine's load (``uptime``) before and after.
+
 ``--stream``: per-sample latency of ``estimation.StreamingEstimator.push`` (one sample in, the
 posterior mean, spread and RULA distribution back on the host) after compilation, p50 and p99
 over ``--stream-samples`` (default 10,000) samples at ``--stream-particles`` (default 2,000),
@@ -133,7 +138,16 @@ def _worker(n_particles: int, n_steps: int, risk: bool, impl: str) -> dict:
 
         risk_fn = lambda q: dula_jax.score_joints(q, params).grand  # noqa: E731
     cfg = ParticleFilterConfig(n_particles=n_particles, risk_fn=risk_fn)
-    run = run_particle_filter if impl == "fused" else _reference_filter()
+    if impl in ("working", "working_floor"):
+        import dataclasses
+
+        from estimation import WORKING_POSTURE_FILTER, NullSpaceSpread
+
+        shipped = WORKING_POSTURE_FILTER.spread or NullSpaceSpread()
+        cfg = dataclasses.replace(WORKING_POSTURE_FILTER, n_particles=n_particles,
+                                  risk_fn=risk_fn,
+                                  spread=shipped if impl == "working_floor" else None)
+    run = _reference_filter() if impl == "reference" else run_particle_filter
     t0 = time.perf_counter()
     jax.block_until_ready(run(jax.random.key(0), obs, params, cfg))
     compile_s = time.perf_counter() - t0
@@ -202,6 +216,34 @@ def _stream(n_particles: int, n_samples: int) -> int:
     return 0
 
 
+def _floor(args) -> int:
+    """``--floor``: the shipped filter with and without its spread floor (module docstring)."""
+    uptime = lambda: subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    print(f"uptime before: {uptime()}")
+    labels = {"working": "without the floor", "working_floor": "with the floor (shipped)"}
+    for n in args.particles:
+        best = {}
+        for _ in range(2):
+            for impl in labels:
+                cmd = [sys.executable, __file__, "--worker", str(n), "--steps", str(args.steps),
+                       "--impl", impl] + (["--risk"] if args.risk else [])
+                out = subprocess.run(cmd, env=dict(os.environ, XLA_FLAGS=""),
+                                     capture_output=True, text=True, check=True)
+                r = json.loads(out.stdout.strip().splitlines()[-1])
+                if r["steps_per_s"] > best.get(impl, {"steps_per_s": 0.0})["steps_per_s"]:
+                    best[impl] = r
+        base = best["working"]["steps_per_s"]
+        print(f"{n} particles, {args.steps} steps, float32, risk histogram: {args.risk}; "
+              f"steps/s wall (steps per CPU-second), RTF at 100 Hz")
+        for impl, label in labels.items():
+            r = best[impl]
+            print(f"  {label:>26}: {r['steps_per_s']:.0f} ({r['steps_per_cpu_s']:.0f}) "
+                  f"RTF {r['steps_per_s'] / RATE_HZ:.1f}x, {r['steps_per_s'] / base:.2f} of "
+                  f"the filter without the floor")
+    print(f"uptime after: {uptime()}")
+    return 0
+
+
 PROGRAMS = (("reference", "reference", ""), ("fused, fusion on", "fused", ""),
             ("fused, fusion off", "fused", FUSION_OFF))
 
@@ -215,6 +257,8 @@ def main() -> int:
                     help="measure the streaming latency instead (module docstring)")
     ap.add_argument("--stream-particles", type=int, default=2000)
     ap.add_argument("--stream-samples", type=int, default=10000)
+    ap.add_argument("--floor", action="store_true",
+                    help="the spread floor's cost beside the filter without it (docstring)")
     ap.add_argument("--worker", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--impl", default="fused", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -223,6 +267,8 @@ def main() -> int:
     if args.worker:
         print(json.dumps(_worker(args.worker, args.steps, args.risk, args.impl)))
         return 0
+    if args.floor:
+        return _floor(args)
     load_before = os.getloadavg()[0]
     rows = []
     for n in args.particles:

@@ -3,7 +3,8 @@
 - ``run_particle_filter`` (and its pure pieces ``pf_init`` / ``pf_update``): the paper's particle
   filter over ``[q, qdot]``, returning the posterior per step and the RULA-score distribution;
   configured by ``ParticleFilterConfig`` (its motion model's spring: ``RestoringForce``), with
-  ``WORKING_POSTURE_FILTER`` the tuned filter around ``WORKING_POSTURE``. The observation model
+  ``WORKING_POSTURE_FILTER`` the tuned filter around ``WORKING_POSTURE``; ``NullSpaceSpread``
+  keeps the cloud's spread honest along the directions the hand leaves free. The observation model
   is the human grip (``GripModel``) unless another ``ObservationModel`` is given.
 - ``filter_init`` / ``filter_step`` (``FilterState``): the filter's pure init/step pair, which
   ``run_particle_filter`` scans and ``StreamingEstimator`` (``StreamEstimate``) calls per sample
@@ -57,6 +58,7 @@ from ._pf import (
     run_particle_filter,
 )
 from ._restoring import RestoringForce
+from ._spread import NullSpaceSpread
 from ._streaming import StreamEstimate, StreamingEstimator
 from ._trajectory_io import (
     Trajectory,
@@ -100,6 +102,7 @@ __all__ = [
     "mirror_trajectory",
     "GripObservation",
     "IKTrajectory",
+    "NullSpaceSpread",
     "ObservationModel",
     "ObservationNoise",
     "OnlineIKConfig",

@@ -52,7 +52,13 @@ from ._observation import (
     resolve_params,
 )
 from ._restoring import RestoringForce
-from ._smc import effective_sample_size, normalize_log_weights, systematic_resample
+from ._smc import (
+    effective_sample_size,
+    normalize_log_weights,
+    systematic_resample,
+    weighted_quantiles,
+)
+from ._spread import NullSpaceSpread, check_spread, spread_floor
 from ._xla import no_fusion_emitters
 
 N_RISK_BINS = 7  # RULA grand scores 1..7
@@ -81,7 +87,8 @@ def _default_prior_std() -> np.ndarray:
 class ParticleFilterConfig:
     """Configuration of the posture particle filter.
 
-    Static (changing them recompiles): ``n_particles``, ``risk_fn``. Everything else is traced.
+    Static (changing them recompiles): ``n_particles``, ``risk_fn``, ``quantile_levels``, and
+    whether ``spread`` and ``lock_on`` are set. Everything else is traced.
 
     Attributes:
         n_particles: number of particles (static).
@@ -106,6 +113,16 @@ class ParticleFilterConfig:
             spread along the directions the pose leaves free), with its own start posture,
             separate from ``restoring.rest_posture``. Needs the grip model and a first observation
             (``run_particle_filter`` and ``filter_init`` have one; ``pf_init`` does not).
+        spread: None (default: the paper's bootstrap filter) or a ``NullSpaceSpread``: each
+            prediction raises the cloud's spread along the directions the grip pose leaves free
+            to at least its ``std`` (``estimation._spread``: zero-mean jitter along the null
+            space of the grip Jacobian at the cloud's mean, sized from the cloud's own
+            covariance there). It makes the posterior spread honest along those directions
+            (the bootstrap cloud collapses there). Needs the grip model.
+        quantile_levels: levels in (0, 1) (static tuple) at which every step reports the
+            weighted quantiles of each joint over the cloud (``ParticleFilterOutput.quantiles``,
+            e.g. ``(0.05, 0.25, 0.75, 0.95)`` for the central 50% and 90% intervals); the
+            default ``()`` reports none and costs nothing (the quantiles sort the cloud).
 
     Example:
         >>> import dataclasses
@@ -124,6 +141,8 @@ class ParticleFilterConfig:
     prior_std: ArrayLike = dataclasses.field(default_factory=_default_prior_std)
     restoring: RestoringForce = dataclasses.field(default_factory=RestoringForce)
     lock_on: LockOn | None = None
+    spread: NullSpaceSpread | None = None
+    quantile_levels: tuple[float, ...] = dataclasses.field(default=(), metadata=_static)
 
     def __post_init__(self):
         # Numbers a user writes are checked here; JAX arrays (traced leaves, and the pytrees JAX
@@ -137,6 +156,12 @@ class ParticleFilterConfig:
             for f in dataclasses.fields(ObservationNoise):
                 check_number(f"{owner}.noise", f.name, getattr(self.noise, f.name),
                              allow_inf=True)
+        levels = self.quantile_levels
+        if not isinstance(levels, tuple) or not all(
+                isinstance(v, float | int) and not isinstance(v, bool) and 0.0 < v < 1.0
+                for v in levels):
+            raise ValueError(f"{owner}.quantile_levels must be a tuple of numbers in (0, 1), "
+                             f"got {levels!r}")
 
 
 # The filter that ``python -m estimation`` runs: prior around ``WORKING_POSTURE``, acceleration
@@ -187,6 +212,8 @@ class ParticleFilterOutput:
         ess: effective sample size before resampling, in [1, n_particles], ().
         risk_histogram: posterior probability of RULA grand score 1..7, (7,); zeros without
             ``risk_fn``.
+        quantiles: weighted quantiles of each joint over the cloud at
+            ``config.quantile_levels`` (rad), (n_levels, 10); (0, 10) without levels.
         resampled: whether the cloud was resampled after this step, () bool.
         degenerate: every predicted particle had weight zero, the step was skipped, () bool.
         log_evidence: log p(z_t | z_1:t-1) up to the likelihood's constant, ().
@@ -198,6 +225,7 @@ class ParticleFilterOutput:
     std: ArrayLike
     ess: ArrayLike
     risk_histogram: ArrayLike
+    quantiles: ArrayLike
     resampled: ArrayLike
     degenerate: ArrayLike
     log_evidence: ArrayLike
@@ -219,6 +247,8 @@ def _check_config(config: ParticleFilterConfig) -> None:
                        per_joint=("stiffness", "damping"), prefix="config.restoring")
     if config.lock_on is not None:
         check_lock_on(config.lock_on)
+    if config.spread is not None:
+        check_spread(config.spread)
 
 
 def _setup(params, config, model):
@@ -232,6 +262,7 @@ def _setup(params, config, model):
     if not isinstance(model, ObservationModel):
         raise TypeError(f"model must have joint_limits(), is_valid(q) and "
                         f"log_likelihood(q, qdot, obs), got {type(model).__name__}")
+    _check_spread_use(config, model)
     return config, model
 
 
@@ -283,6 +314,13 @@ def pf_init(
     return _init(key, model, config)
 
 
+def _check_spread_use(config, model) -> None:
+    """The spread floor needs the grip model (its free directions are the grip Jacobian's)."""
+    if config.spread is not None and not isinstance(model, GripModel):
+        raise ValueError(f"config.spread needs the grip model (params), not a "
+                         f"{type(model).__name__}")
+
+
 def _init(key, model, config, moments=None) -> ParticleState:
     """The prior cloud; ``moments`` (mean (10,), scale (10, 10)) replace the config's normal
     (lock-on): a correlated normal ``mean + scale @ z``, clipped to the joint limits."""
@@ -322,7 +360,7 @@ def _check_lock_on_use(config, model, first_obs) -> None:
     _check_obs(first_obs, batched=False)
 
 
-def _summary(x, log_weights, ess, resampled, degenerate, log_evidence, risk_fn):
+def _summary(x, log_weights, ess, resampled, degenerate, log_evidence, risk_fn, levels=()):
     """The posterior summary of the weighted cloud ``x`` (20, n_particles)."""
     w = jnp.exp(log_weights)
     mean = x @ w
@@ -336,9 +374,14 @@ def _summary(x, log_weights, ess, resampled, degenerate, log_evidence, risk_fn):
         scores = jax.vmap(risk_fn, in_axes=1)(q)
         onehot = jax.nn.one_hot(jnp.asarray(scores) - 1, N_RISK_BINS, dtype=x.dtype)
         hist = w @ onehot
+    if levels:
+        quantiles = weighted_quantiles(q, log_weights, levels)
+    else:
+        quantiles = jnp.zeros((0, N_JOINTS), x.dtype)
     return ParticleFilterOutput(
         mean=mean[:N_JOINTS], mean_qdot=mean[N_JOINTS:], map=q[:, jnp.argmax(log_weights)],
-        std=std[:N_JOINTS], ess=ess, risk_histogram=hist, resampled=resampled,
+        std=std[:N_JOINTS], ess=ess, risk_histogram=hist, quantiles=quantiles,
+        resampled=resampled,
         degenerate=degenerate, log_evidence=log_evidence,
     )
 
@@ -376,6 +419,11 @@ def _cloud_step(key, x, log_weights, obs, model, config):
     q_free = pred[:N_JOINTS]
     qdot_free = pred[N_JOINTS:] - dt * (per_joint(spring.stiffness) * (q - rest)
                                         + per_joint(spring.damping) * qdot)
+    if config.spread is not None:
+        # The floor on the spread along the free directions (``_spread``), under the weights the
+        # cloud carries into this step; its own key, so the other draws stay those without it.
+        q_free = spread_floor(jax.random.fold_in(k_pred, 1), q_free, log_weights,
+                              model._params, model.noise, config.spread)
     lo, hi = model.joint_limits()
     lo, hi = lo.astype(dtype)[:, None], hi.astype(dtype)[:, None]
     stopped = (q_free < lo) | (q_free > hi)
@@ -405,7 +453,8 @@ def _cloud_step(key, x, log_weights, obs, model, config):
         return cloud[:, idx], jnp.full_like(lw, -jnp.log(jnp.asarray(n, lw.dtype)))
 
     out_x, out_lw = jax.lax.cond(do_resample, resample, lambda a: a, (pred, new_lw))
-    out = _summary(pred, new_lw, ess, do_resample, degenerate, log_evidence, config.risk_fn)
+    out = _summary(pred, new_lw, ess, do_resample, degenerate, log_evidence, config.risk_fn,
+                   config.quantile_levels)
     return out_x, out_lw, out
 
 
@@ -644,6 +693,7 @@ def run_particle_filter(
     """
     check_side(side)
     if side == "left":
+        _check_mirror_levels(config)
         if model is not None:
             raise ValueError("side='left' mirrors the grip model; pass params, not model")
         _check_obs(observations, batched=True)
@@ -661,8 +711,26 @@ def run_particle_filter(
                                     qdot=mirror_posture(final.qdot))
         outputs = dataclasses.replace(outputs, mean=mirror_posture(outputs.mean),
                                       mean_qdot=mirror_posture(outputs.mean_qdot),
-                                      map=mirror_posture(outputs.map))
+                                      map=mirror_posture(outputs.map),
+                                      quantiles=_mirror_quantiles(outputs.quantiles))
     return final, outputs
+
+
+def _check_mirror_levels(config) -> None:
+    """A mirrored joint's quantile at level p is minus the mirror image's at 1 - p: the levels
+    must be symmetric about 1/2 for ``side="left"``."""
+    levels = () if config is None else config.quantile_levels
+    if not np.allclose(levels, [1.0 - v for v in reversed(levels)], rtol=0.0, atol=1e-12):
+        raise ValueError(f"side='left' needs config.quantile_levels symmetric about 0.5 "
+                         f"(p and 1 - p), got {levels!r}")
+
+
+def _mirror_quantiles(quantiles):
+    """Quantiles (n_steps, n_levels, 10) of the mirror image, levels symmetric: the joints that
+    change sign take minus the opposite level's quantile, the others keep theirs."""
+    flipped = mirror_posture(quantiles[:, ::-1, :])
+    keep = mirror_posture(jnp.ones((N_JOINTS,))) > 0
+    return jnp.where(keep, quantiles, flipped)
 
 
 @jax.jit

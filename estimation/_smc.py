@@ -66,3 +66,40 @@ def systematic_resample(
     u = (jax.random.uniform(key, (), cdf.dtype) + jnp.arange(n, dtype=cdf.dtype)) / n
     # Rounding can leave cdf[-1] slightly below 1: clip so the last point maps to a real index.
     return jnp.clip(jnp.searchsorted(cdf, u, side="right", method="scan_unrolled"), 0, n - 1)
+
+
+def weighted_quantiles(
+    x: Float[Array, "d n_particles"],
+    log_weights: Float[Array, "n_particles"],
+    levels: tuple[float, ...],
+) -> Float[Array, "n_levels d"]:
+    """Weighted quantiles of each row of ``x``: the inverse of the cloud's weighted CDF.
+
+    For row ``j`` sorted ascending, ``x_(1) <= ... <= x_(n)`` with weights ``w_(i)``, the
+    quantile at level ``p`` is ``x_(i)`` for the first ``i`` whose cumulative weight
+    ``w_(1) + ... + w_(i)`` reaches ``p`` (the last particle if rounding leaves the total below
+    ``p``). Uniform weights give NumPy's ``np.quantile(..., method="inverted_cdf")``.
+
+    Args:
+        x: one row per quantity, one column per particle, (d, n_particles).
+        log_weights: normalised log-weights, (n_particles,).
+        levels: the levels, each in (0, 1) (static).
+
+    Returns:
+        (n_levels, d).
+
+    Example:
+        >>> import jax.numpy as jnp
+        >>> x = jnp.asarray([[3.0, 1.0, 2.0]])
+        >>> lw = jnp.log(jnp.asarray([0.5, 0.25, 0.25]))
+        >>> weighted_quantiles(x, lw, (0.2, 0.4, 0.9)).ravel().tolist()
+        [1.0, 2.0, 3.0]
+    """
+    n = log_weights.shape[0]
+    p = jnp.asarray(levels, x.dtype)
+    w = jnp.exp(log_weights).astype(x.dtype)
+    order = jnp.argsort(x, axis=1)
+    xs = jnp.take_along_axis(x, order, axis=1)
+    cdf = jnp.cumsum(w[order], axis=1)
+    idx = jax.vmap(lambda c: jnp.searchsorted(c, p, side="left"))(cdf)  # (d, n_levels)
+    return jnp.take_along_axis(xs, jnp.clip(idx, 0, n - 1), axis=1).T

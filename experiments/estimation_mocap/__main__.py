@@ -32,6 +32,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="one development trial (ADL001 DR1), outputs prefixed quick_")
     ap.add_argument("--tune", action="store_true", help="settings grid on ADL001 only")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--calibration-grid", nargs="*", metavar="VARIANT", default=None,
+                    help="the filter's calibration variants (all, or those named) on ADL001 "
+                         "only -> calibration_grid.json / .md")
     args = ap.parse_args(argv)
 
     from ..common.data import DataUnavailable, ue_adl_dir
@@ -45,8 +48,19 @@ def main(argv: list[str] | None = None) -> int:
         from .tuning import run_tuning
 
         t0 = time.perf_counter()
-        needed = (DEVELOPMENT,) if args.tune or args.quick else tuple(PARTICIPANTS)
+        grid = args.calibration_grid is not None
+        needed = ((DEVELOPMENT,) if args.tune or args.quick or grid
+                  else tuple(PARTICIPANTS))
         data = ue_adl_dir(args.data, needed)
+        if grid:
+            from .calibration_grid import VARIANTS, calibration_grid, grid_markdown
+
+            unknown = set(args.calibration_grid) - set(VARIANTS)
+            if unknown:
+                raise ValueError(f"unknown calibration variants {sorted(unknown)}")
+            report = calibration_grid(data, args.out, args.seed, args.calibration_grid or None)
+            print(grid_markdown(report))
+            return 0
         if args.tune:
             report = run_tuning(data, TRIALS, SETTINGS, seed=args.seed)
             for path in write_files(args.out, {"tuning.json": to_json(report)}):

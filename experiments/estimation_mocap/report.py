@@ -10,6 +10,7 @@ import numpy as np
 
 from kinematics import JOINT_NAMES
 
+from ..common.calibration import coverage_table, reliability_png
 from ..common.plotting import joint_boxplots, png, pyplot
 from ..common.report import describe_per_joint, deviation_rows, to_json, write_files
 from .run import ESTIMATORS, STAT_KEYS
@@ -163,6 +164,21 @@ def markdown(results: dict, tuning: dict | None = None) -> str:
             f"{100 * r['rula'][e]['within_one']:.0f}% within one, "
             f"{100 * r['rula'][e]['same_action_level']:.0f}% same action level"
             for e in ESTIMATORS) + f" (of {r['rula'][ESTIMATORS[0]]['n_trials']} trials).", ""]
+    calibrated = {f"{pid} ({r['role']})": r["calibration"]
+                  for pid, r in results["participants"].items() if "calibration" in r}
+    if calibrated:
+        spread = s["pf"].get("spread_std_deg")
+        out += ["## Calibration of the particle filter's posterior", "",
+                "Per joint, the share (%) of frames whose reference angle lies inside the "
+                "filter's central 50% and 90% intervals (weighted quantiles of the particle "
+                "cloud) and inside mean +- 2 sd (nominal 50 / 90 / 95); last row, the share of "
+                "frames whose reference RULA grand score is in the 90% credible set of the "
+                "filter's RULA distribution (both scored with the default person's segment "
+                "lengths). Reliability diagram: `reliability.png`. "
+                + (f"Spread floor along the directions the hand leaves free "
+                   f"(`NullSpaceSpread`): std {describe_per_joint(spread)} deg."
+                   if spread else "No spread floor."), ""]
+        out += coverage_table(calibrated, JOINT_NAMES) + [""]
     out += _tuning_lines(tuning)
     return "\n".join(out) + "\n" + NOTES
 
@@ -241,4 +257,9 @@ def write_outputs(results: dict, out: Path, quick: bool = False) -> list[Path]:
              f"{stem}results.md": markdown(results, tuning),
              f"{stem}skeleton_overlay.png": skeleton_figure(results, overlay),
              f"{stem}deviation_boxplot.png": boxplot_figure(results)}
+    curves = {f"{pid} ({r['role']})": r["calibration"]["reliability"]
+              for pid, r in results["participants"].items()
+              if "reliability" in r.get("calibration", {})}
+    if curves:
+        files[f"{stem}reliability.png"] = reliability_png(curves, "UE_ADL, particle filter")
     return write_files(out, files)

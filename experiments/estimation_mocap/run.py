@@ -24,6 +24,7 @@ from estimation import GripObservation  # noqa: E402
 from kinematics import JOINT_NAMES, hand_pose, is_valid  # noqa: E402
 
 from ..common import estimators  # noqa: E402
+from ..common.calibration import calibration_record, rula_default_person  # noqa: E402
 from ..common.statistics import deviation_stats, rula_agreement  # noqa: E402
 from .fit import fit_trial, params_for  # noqa: E402
 from .observations import stylus_observations  # noqa: E402
@@ -68,13 +69,29 @@ def run_estimators(key, obs: GripObservation, params, settings: Settings,
 
     The particle filter's estimate is its posterior mean; Offline-TrajIK starts from Online-IK.
     ``learned_rest`` (10,) is the filter's rest posture where the settings ask for "learned".
-    Also returns the filter's skipped steps, ``"pf_degenerate"`` (n_steps,).
+    Also returns the filter's skipped steps, ``"pf_degenerate"`` (n_steps,), and its whole
+    output, ``"pf_output"`` (``ParticleFilterOutput``, on the host).
     """
     pf_cfg, oik_cfg, tik_cfg = configs(settings, learned_rest)
     est = estimators.run_estimators(key, obs, params, {"particle_filter": pf_cfg},
                                     {"online_ik": oik_cfg}, tik_cfg)
+    pf = jax.device_get(est.filters["particle_filter"])
     return {**{e: est.q[e] for e in ESTIMATORS},
-            "pf_degenerate": np.asarray(est.filters["particle_filter"].degenerate)}
+            "pf_degenerate": np.asarray(pf.degenerate), "pf_output": pf}
+
+
+# The reference's grand score per frame, scored as the filter's risk histogram scores its
+# particles (``rula_default_person``), so the credible sets meet the same scorer.
+_rula_frames = jax.jit(jax.vmap(rula_default_person))
+
+
+def _calibration_part(fit_q: np.ndarray, pf) -> tuple:
+    """What ``calibration_record`` pools of one trial (the filter's unpadded steps)."""
+    n = fit_q.shape[0]
+    padded = np.concatenate([fit_q, np.repeat(fit_q[-1:], PAD - n, axis=0)])
+    rula = np.asarray(_rula_frames(jnp.asarray(padded)))[:n]
+    cut = lambda a: np.asarray(a)[:n]
+    return (fit_q, cut(pf.mean), cut(pf.std), cut(pf.quantiles), cut(pf.risk_histogram), rula)
 
 
 @jax.jit
@@ -159,6 +176,7 @@ def run_study(data: Path, plan: dict[str, tuple[str, ...]], settings: Settings, 
         trials, devs, ref_max, est_max = [], {e: [] for e in ESTIMATORS}, [], {e: [] for e in
                                                                              ESTIMATORS}
         rms_all, point_err, grip_err, grip_ang, valid, lengths = [], [], [], [], [], {}
+        calib = []
         bar = tqdm(codes, desc=f"{pid}", unit="trial")
         for code in bar:
             own = pid == DEVELOPMENT and code in dev_preps
@@ -167,9 +185,12 @@ def run_study(data: Path, plan: dict[str, tuple[str, ...]], settings: Settings, 
             n = fit.q.shape[0]
             key, sub = jax.random.split(key)
             rest = loo[code] if own else every
-            est = {k: v[:n] for k, v in run_estimators(sub, pad_steps(obs, PAD), params, settings,
-                                                        rest).items()}
+            est = run_estimators(sub, pad_steps(obs, PAD), params, settings, rest)
+            pf_output = est.pop("pf_output")
+            est = {k: v[:n] for k, v in est.items()}
             degenerate = est.pop("pf_degenerate")
+            if np.asarray(pf_output.quantiles).shape[1] > 0:
+                calib.append(_calibration_part(fit.q, pf_output))
             row = {"trial": code, "n_frames": prep["trial"].n_frames, "n_steps": n,
                    "fit_rms_mm_median": 1e3 * float(np.median(fit.rms)),
                    "pf_degenerate_steps": int(degenerate.sum()),
@@ -223,5 +244,10 @@ def run_study(data: Path, plan: dict[str, tuple[str, ...]], settings: Settings, 
                       for e in ESTIMATORS},
             "rula": {e: _rula_record(ref_max, est_max[e]) for e in ESTIMATORS},
         }
+        if calib:  # the filter reported its quantiles: how honest its posterior is
+            cat = lambda i, parts=calib: np.concatenate([p[i] for p in parts])
+            results["participants"][pid]["calibration"] = calibration_record(
+                cat(0), cat(1), cat(2), cat(3), JOINT_NAMES,
+                cat(4) if settings.pf.risk_fn is not None else None, cat(5))
     results["_series"] = series
     return results

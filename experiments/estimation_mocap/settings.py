@@ -21,6 +21,7 @@ from estimation import (
     TrajIKConfig,
 )
 
+from ..common.calibration import INTERVAL_LEVELS, rula_default_person
 from ..common.estimators import toward
 from ..common.report import per_joint_list
 
@@ -128,7 +129,9 @@ def settings_record(settings: Settings) -> dict:
                "prior_std_deg": np.degrees(per_joint_list(pf.prior_std)).tolist(),
                "rest_posture": settings.rest_posture,
                "stiffness": per_joint_list(pf.restoring.stiffness),
-               "damping": per_joint_list(pf.restoring.damping)},
+               "damping": per_joint_list(pf.restoring.damping),
+               "spread_std_deg": (None if pf.spread is None
+                                  else np.degrees(per_joint_list(pf.spread.std)).tolist())},
         "online_ik": {
             "n_restarts": settings.online_ik.n_restarts,
             "regularization_std": per_joint_list(settings.online_ik.regularization_std)},
@@ -157,7 +160,10 @@ SETTINGS = Settings(
         n_particles=2000, accel_std=trunk_arm(0.1, 10.0), q_std=trunk_arm(0.001, 0.01),
         prior_std=prior_std(3.0),
         restoring=RestoringForce.from_groups(trunk=100.0, arm=20.0, pronation=1.0, wrist=8.8,
-                                             damping=(20.0, 8.944, 2.0, 5.933))),
+                                             damping=(20.0, 8.944, 2.0, 5.933)),
+        # Reported, not part of the motion model: the RULA distribution and the quantiles
+        # of the calibration measures (``common.calibration``).
+        risk_fn=rula_default_person, quantile_levels=INTERVAL_LEVELS),
     online_ik=OnlineIKConfig(n_restarts=4, regularization_std=trunk_arm(0.005, 1.0)),
     traj_ik=TrajIKConfig(accel_std=30.0),
     rest_posture="learned",

@@ -29,7 +29,23 @@ def main(argv=None) -> int:
     ap.add_argument("--tune", action="store_true",
                     help=f"the PF + rest posture's settings grid on the participants of seed "
                          f"{TUNE_SEED} -> tuning.json / tuning.md (about 12 min)")
+    ap.add_argument("--calibration-grid", nargs="*", metavar="VARIANT", default=None,
+                    help="the calibration variants (all, or those named) on the tuning "
+                         f"participants of seed {TUNE_SEED} -> calibration_grid.json / .md")
+    ap.add_argument("--grid-filters", nargs="+", choices=("working", "learned"),
+                    default=["working"], help="the filters --calibration-grid runs")
     args = ap.parse_args(argv)
+    if args.calibration_grid is not None:
+        from .calibration_grid import VARIANTS, calibration_grid, grid_markdown
+
+        unknown = set(args.calibration_grid) - set(VARIANTS)
+        if unknown:
+            raise ValueError(f"unknown calibration variants {sorted(unknown)}; "
+                             f"known: {sorted(VARIANTS)}")
+        report = calibration_grid(args.out, args.particles, args.calibration_grid or None,
+                                  tuple(args.grid_filters))
+        print(grid_markdown(report))
+        return 0
     if args.tune:
         report = tune(args.out, args.particles)
         best = min(report["grid"], key=tune_score)

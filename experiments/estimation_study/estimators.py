@@ -25,6 +25,7 @@ from estimation import (  # noqa: E402
 )
 from kinematics import default_params  # noqa: E402
 
+from ..common.calibration import INTERVAL_LEVELS  # noqa: E402
 from ..common.estimators import Estimates, run_estimators, toward  # noqa: E402
 from .rest_model import learned_rest_posture, rest_scale  # noqa: E402
 
@@ -56,14 +57,17 @@ def estimator_configs(n_particles: int = 2000, n_restarts: int = 3,
     neutral); the rest-posture filters are ``estimation.WORKING_POSTURE_FILTER`` (prior and
     restoring force around ``WORKING_POSTURE``) and the same filter around ``learned_rest`` (10,)
     (default ``learned_rest_posture()``); Online-IK + rest posture pulls toward
-    ``WORKING_POSTURE`` with the filter's joint weights (``rest_scale``).
+    ``WORKING_POSTURE`` with the filter's joint weights (``rest_scale``). Every filter reports
+    its weighted quantiles at ``INTERVAL_LEVELS`` (the calibration's intervals).
     """
     prior = np.zeros(10) if prior_mean is None else np.asarray(prior_mean, float)
     learned = learned_rest_posture() if learned_rest is None else learned_rest
-    rest = dataclasses.replace(WORKING_POSTURE_FILTER, n_particles=n_particles, risk_fn=risk_fn)
+    rest = dataclasses.replace(WORKING_POSTURE_FILTER, n_particles=n_particles, risk_fn=risk_fn,
+                               quantile_levels=INTERVAL_LEVELS)
     return {
         "particle_filter": ParticleFilterConfig(n_particles=n_particles, risk_fn=risk_fn,
-                                                prior_mean=prior, accel_std=accel_std),
+                                                prior_mean=prior, accel_std=accel_std,
+                                                quantile_levels=INTERVAL_LEVELS),
         "particle_filter_rest": rest,
         "particle_filter_learned": toward(rest, learned),
         "online_ik": OnlineIKConfig(n_restarts=n_restarts, initial_q=prior),

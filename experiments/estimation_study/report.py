@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from kinematics import JOINT_NAMES
 
+from ..common.calibration import coverage_table
 from ..common.report import describe_per_joint, deviation_rows
 from .estimators import METHODS
 
@@ -71,6 +72,23 @@ def markdown(res: dict) -> str:
               "deviations of the filter's mean (0.95 for a calibrated Gaussian posterior): "
               + ", ".join(f"{LABELS[m]} {s[m]['coverage_2sd']:.2f}" for m in METHODS
                           if "coverage_2sd" in s[m]) + "."]
+    calibrated = [m for m in METHODS if "calibration" in s[m]]
+    if calibrated:
+        spread = rm.get("spread_std_deg")
+        lines += ["", "## Calibration of the posterior", "",
+                  "Per joint, the share (%) of frames whose true angle lies inside the filter's "
+                  "central 50% and 90% intervals (weighted quantiles of the particle cloud) and "
+                  "inside mean +- 2 sd (nominal 50 / 90 / 95); last row, the share of frames "
+                  "whose true RULA grand score is in the 90% credible set of the filter's RULA "
+                  "distribution (the smallest set of scores holding 90% of it; the truth "
+                  "scored as the particles are, with the default person's segment lengths). "
+                  "Reliability diagram: `reliability.png`. "
+                  + (f"The rest-posture filters' spread floor along the directions the hand "
+                     f"leaves free (`NullSpaceSpread`): std "
+                     f"{describe_per_joint(spread)} deg." if spread else
+                     "No spread floor."), ""]
+        lines += coverage_table({LABELS[m]: s[m]["calibration"] for m in calibrated},
+                                JOINT_NAMES)
     lines += ["", "## Trials", "", "| participant | task | true | "
               + " | ".join(LABELS[m] for m in METHODS)
               + " | PF + rest median dev (deg) | PF + learned median dev (deg) |",

@@ -26,12 +26,20 @@ import dula_jax  # noqa: E402
 from estimation import WORKING_POSTURE, ParticleFilterConfig  # noqa: E402
 from kinematics import JOINT_NAMES  # noqa: E402
 
+from ..common.calibration import calibration_record, reliability_png  # noqa: E402
 from ..common.report import per_joint_list, to_json, write_files  # noqa: E402
 from ..common.statistics import deviation_stats, rula_agreement  # noqa: E402
-from .estimators import FILTERS, METHODS, PRIORS, estimator_configs, run_methods  # noqa: E402
+from .estimators import (  # noqa: E402
+    FILTERS,
+    METHODS,
+    PRIORS,
+    _rula_default_person,
+    estimator_configs,
+    run_methods,
+)
 from .null_space import nearest_to_rest  # noqa: E402
 from .plots import deviation_boxplot, max_rula_plot  # noqa: E402
-from .report import REFERENCES, STAT_KEYS, markdown  # noqa: E402
+from .report import LABELS, REFERENCES, STAT_KEYS, markdown  # noqa: E402
 from .rest_model import learned_rest_posture, rest_scale  # noqa: E402
 from .synthetic_motion import (  # noqa: E402
     POPULATION_POSTURE,
@@ -60,6 +68,22 @@ class StudyRun(NamedTuple):
     floor: list[np.ndarray]
 
 
+# The truth's grand score per frame, scored as the filters' risk histograms score their particles
+# (the default person's segment lengths, ``estimators._rula_default_person``), so the credible
+# sets are compared with the score of the same scorer.
+_rula_frames = jax.jit(jax.vmap(_rula_default_person))
+
+
+def calibration_summary(parts: list[tuple]) -> dict:
+    """``calibration_record`` of one filter over trials: ``parts`` holds per trial
+    ``(q_true (n_steps, 10), ParticleFilterOutput, true RULA (n_steps,))``."""
+    cat = lambda f: np.concatenate([f(p) for p in parts])
+    return calibration_record(
+        cat(lambda p: p[0]), cat(lambda p: np.asarray(p[1].mean)),
+        cat(lambda p: np.asarray(p[1].std)), cat(lambda p: np.asarray(p[1].quantiles)),
+        JOINT_NAMES, cat(lambda p: np.asarray(p[1].risk_histogram)), cat(lambda p: p[2]))
+
+
 def _max_rula(q, params) -> int:
     return int(np.max(np.asarray(dula_jax.score_joints(jnp.asarray(q), params).grand)))
 
@@ -79,9 +103,12 @@ def _rula_record(rows: list[dict], method: str) -> dict:
 
 def _rest_record(config: ParticleFilterConfig) -> dict:
     """The rest-posture filter's motion model for results.json, per joint."""
+    spread = config.spread
     return {"stiffness": per_joint_list(config.restoring.stiffness),
             "damping": per_joint_list(config.restoring.damping),
-            "accel_std": float(config.accel_std)}
+            "accel_std": float(config.accel_std),
+            "spread_std_deg": (None if spread is None
+                               else np.degrees(per_joint_list(spread.std)).tolist())}
 
 
 def run_study(seed: int = 0, quick: bool = False, n_particles: int = 2000,
@@ -101,6 +128,7 @@ def run_study(seed: int = 0, quick: bool = False, n_particles: int = 2000,
     devs = {m: [] for m in METHODS}
     floors = {tag: [] for tag in REFERENCES}
     covered = {m: [] for m in FILTERS}  # |error| <= 2 posterior sd
+    calib = {m: [] for m in FILTERS}  # (truth, filter output, true RULA) per trial
     learned = learned_rest_posture(TUNE_SEED)
     configs = estimator_configs(n_particles=n_particles, prior_mean=PRIORS[prior],
                                 accel_std=accel_std, learned_rest=learned)
@@ -112,6 +140,7 @@ def run_study(seed: int = 0, quick: bool = False, n_particles: int = 2000,
         q, _, obs = simulate_trial(person, task, seed=1000 * seed + i)
         obs = add_sensor_noise(obs, np.random.default_rng(i))
         est = run_methods(jax.random.fold_in(key, i), obs, person.params, configs)
+        true_rula = np.asarray(_rula_frames(jnp.asarray(q)))
         row = {"participant": person.name, "height_m": person.height, "task": task,
                "max_rula_true": _max_rula(q, person.params), "seconds": est.seconds}
         for m in METHODS:
@@ -126,6 +155,7 @@ def run_study(seed: int = 0, quick: bool = False, n_particles: int = 2000,
             row[f"{tag}_min_ess"] = float(np.min(np.asarray(out.ess)))
             row[f"{tag}_skipped_steps"] = int(np.sum(np.asarray(out.degenerate)))
             covered[m].append(np.abs(est.q[m] - q) <= 2.0 * np.asarray(out.std))
+            calib[m].append((q, jax.device_get(out), true_rula))
         frames = q[::_FLOOR_EVERY]
         rests = {"rest": WORKING_POSTURE, "learned": learned, "population": POPULATION_POSTURE,
                  "own": person.q_pref}
@@ -142,6 +172,7 @@ def run_study(seed: int = 0, quick: bool = False, n_particles: int = 2000,
                       "max_rula": _rula_record(rows, m)}
         if m in covered:  # how often the truth is within 2 posterior sd (0.95 if calibrated)
             summary[m]["coverage_2sd"] = float(np.mean(np.concatenate(covered[m])))
+            summary[m]["calibration"] = calibration_summary(calib[m])
     null_space = {tag: _stats_block(np.concatenate(v)) for tag, v in floors.items()}
     results = {"settings": {"participants": len(participants), "tasks": list(tasks),
                             "n_particles": n_particles, "rate_hz": 100.0, "seed": seed,
@@ -160,5 +191,8 @@ def write_outputs(run: StudyRun, out: Path) -> list[Path]:
     return write_files(out, {
         "results.json": to_json(run.results), "results.md": markdown(run.results),
         "deviation_boxplot.png": deviation_boxplot(run.devs, run.floor),
+        "reliability.png": reliability_png(
+            {LABELS[m]: run.results["summary"][m]["calibration"]["reliability"]
+             for m in FILTERS}, f"RULA distribution, seed {run.results['settings']['seed']}"),
         "max_rula.png": max_rula_plot(run.results["trials"])})
 

@@ -1,0 +1,217 @@
+"""A floor on the particle cloud's spread along the directions the grip pose leaves free.
+
+The grip pose fixes 6 of the posture's 10 degrees of freedom; along the other 4 (the null space
+of the grip Jacobian: trunk and elbow swivel) the observations say nothing, and what the
+posture does there is the person's habit, not the hand's. A bootstrap filter represents that
+uncertainty badly: every resampling step keeps the descendants of a few particles, the cloud's
+genealogy coalesces, and its spread along the free directions shrinks to the little the process
+noise regrows between two resamplings. In the synthetic study the truth was then within 2
+posterior standard deviations for only 7-16% of frame-joint pairs.
+
+``NullSpaceSpread`` says how far a person's posture typically sits from the filter's rest
+posture, per joint (``std``, rad). Each prediction step, ``spread_floor`` measures the predicted
+cloud's weighted covariance ``C`` along the free directions ``N`` (the ``n_free`` right singular
+vectors of the noise-whitened grip Jacobian at the cloud's weighted mean with the smallest
+singular values, ``hand_jacobian``), compares it with the target ``T = N^T diag(std^2) N``, and
+adds zero-mean jitter along ``N`` with covariance ``(T - C)_+`` (the positive part of the
+symmetric difference, by eigendecomposition): the cloud's spread along ``N`` is then at least
+``T``, and where it was already wider nothing is added. The jitter is drawn so that, under the
+cloud's weights, it has mean exactly zero, covariance exactly ``(T - C)_+`` and no correlation
+with the cloud's own free coordinates (``spread_jitter``): the weighted mean and every
+coordinate outside ``N`` are unchanged, and the new covariance along ``N`` is ``C + (T - C)_+``
+(``tests/test_spread_floor_sets_the_covariance_it_claims.py`` checks all three against NumPy).
+
+It is the motion model's statement that the person may sit anywhere within ``std`` of the rest
+posture along what the hand does not show: a prior of the person's habits, as the restoring
+force is a prior of their return to it. Chosen sizes and what they bought are on the results
+pages of the estimation studies.
+"""
+
+# ruff: noqa: F821  (jaxtyping dimension names such as "n_particles" are not Python names)
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.typing import ArrayLike
+from jaxtyping import Array, Float
+
+from kinematics import N_JOINTS, HumanParams, hand_jacobian
+from kinematics._checks import check_count, check_number
+
+from . import _random
+from ._observation import ObservationNoise
+
+_static = dict(static=True)
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class NullSpaceSpread:
+    """The floor on the cloud's spread along the free directions of the grip pose.
+
+    Static: ``n_free``. ``std`` is traced (a new value does not recompile).
+
+    Attributes:
+        std: how far a person's posture typically sits from the rest posture, per joint (rad),
+            () or (10,), > 0. The target covariance along the free directions ``N`` (10,
+            n_free) is ``N^T diag(std^2) N``.
+        n_free: how many directions the observation leaves free (static), 1 to 10; 4 for the
+            grip pose (6 observed of 10).
+
+    Example:
+        >>> s = NullSpaceSpread(std=np.radians(10.0))
+        >>> s.n_free
+        4
+        >>> NullSpaceSpread(std=-1.0)
+        Traceback (most recent call last):
+        ...
+        ValueError: NullSpaceSpread.std must be a finite number > 0, got -1.0
+    """
+
+    std: ArrayLike = float(np.radians(10.0))
+    n_free: int = dataclasses.field(default=4, metadata=_static)
+
+    def __post_init__(self):
+        check_number("NullSpaceSpread", "std", self.std)
+        check_count("NullSpaceSpread", "n_free", self.n_free)
+        if self.n_free > N_JOINTS:
+            raise ValueError(f"NullSpaceSpread.n_free must be at most {N_JOINTS}, "
+                             f"got {self.n_free!r}")
+
+
+def check_spread(spread: NullSpaceSpread) -> None:
+    """Shape checks (trace time), ``ValueError`` naming the field."""
+    if not isinstance(spread, NullSpaceSpread):
+        raise TypeError(f"config.spread must be a NullSpaceSpread or None, "
+                        f"got {type(spread).__name__}")
+    if np.shape(spread.std) not in ((), (N_JOINTS,)):
+        raise ValueError(f"config.spread.std must be a scalar or ({N_JOINTS},), "
+                         f"got shape {np.shape(spread.std)}")
+
+
+def free_directions(
+    q: Float[Array, "10"], params: HumanParams, noise: ObservationNoise, n_free: int
+) -> Float[Array, "10 n_free"]:
+    """The ``n_free`` joint-space directions the grip pose observes least, orthonormal.
+
+    The right singular vectors of the whitened grip Jacobian ``diag(1 / position (x3),
+    1 / orientation (x3)) hand_jacobian(q)`` with the smallest singular values: for a full-rank
+    Jacobian and ``n_free = 4`` its null space (the whitening does not change it; it decides
+    which directions are weakest near a singular posture).
+
+    Args:
+        q: the posture (rad), (10,).
+        params: the person.
+        noise: the observation noise (its position and orientation set the whitening).
+        n_free: how many directions (static).
+
+    Returns:
+        (10, n_free), orthonormal columns.
+    """
+    jac = hand_jacobian(q, params)
+    w = jnp.concatenate([jnp.full((3,), 1.0 / jnp.asarray(noise.position, q.dtype)),
+                         jnp.full((3,), 1.0 / jnp.asarray(noise.orientation, q.dtype))])
+    _, _, vt = jnp.linalg.svd(w[:, None] * jac, full_matrices=True)
+    return vt[N_JOINTS - n_free:].T
+
+
+def spread_jitter(
+    key: Array,
+    x: Float[Array, "d n_particles"],
+    log_weights: Float[Array, "n_particles"],
+    basis: Float[Array, "d k"],
+    target: Float[Array, "k k"],
+) -> Float[Array, "d n_particles"]:
+    """Jitter a weighted cloud along ``basis`` so that its covariance there is at least ``target``.
+
+    With ``y = basis^T (x - m)`` the cloud's coordinates along the (orthonormal) ``basis``
+    around its weighted mean ``m`` and ``C`` their weighted covariance, returns
+    ``x + basis A e`` with ``A A^T = (target - C)_+`` (the positive part, by eigendecomposition)
+    and ``e`` (k, n_particles) standard normals made exactly, under the weights, zero-mean,
+    uncorrelated with ``y`` and of identity covariance (weighted Gram-Schmidt, then whitening
+    by Cholesky). So the weighted mean and every coordinate orthogonal to ``basis`` are kept,
+    and the weighted covariance along ``basis`` becomes ``C + (target - C)_+`` (up to rounding
+    and a ridge of 1e-12 of the traces). If the cloud is too degenerate for that (fewer
+    effectively weighted particles than ``k + 1``, a non-finite result) it is returned unchanged.
+
+    Args:
+        key: PRNG key.
+        x: the cloud, one column per particle, (d, n_particles).
+        log_weights: normalised log-weights, (n_particles,).
+        basis: orthonormal directions, (d, k).
+        target: the covariance wanted along them, (k, k), symmetric.
+
+    Returns:
+        The jittered cloud, (d, n_particles).
+
+    Example:
+        >>> import jax, jax.numpy as jnp
+        >>> x = jnp.zeros((3, 100)).at[0].set(jnp.linspace(-0.1, 0.1, 100))
+        >>> lw = jnp.full((100,), -jnp.log(100.0))
+        >>> out = spread_jitter(jax.random.key(0), x, lw, jnp.eye(3)[:, :1], jnp.eye(1))
+        >>> round(float(jnp.var(out[0])), 6), float(jnp.abs(out[1:]).max())
+        (1.0, 0.0)
+    """
+    dtype = x.dtype
+    k, n = basis.shape[1], x.shape[1]
+    w = jnp.exp(log_weights).astype(dtype)
+    m = x @ w
+    y = basis.T @ (x - m[:, None])  # (k, n)
+    cov = (y * w) @ y.T
+    diff = target - cov
+    lam, vec = jnp.linalg.eigh(0.5 * (diff + diff.T))
+    a = vec * jnp.sqrt(jnp.maximum(lam, 0.0))[None, :]  # A A^T = (target - C)_+
+    eps = _random.normal(key, (k, n + (n % 2)), dtype)[:, :n]
+    eps = eps - (eps @ w)[:, None]
+    eye = jnp.eye(k, dtype=dtype)
+    tiny = jnp.asarray(np.finfo(np.dtype(dtype)).tiny, dtype) ** 0.5
+    ridge = lambda s: (1e-12 * jnp.trace(s) / k + tiny) * eye
+    # Remove the part of eps explained by y, under the weights: eps <- eps - B y.
+    cross = (eps * w) @ y.T  # (k, k)
+    b = jnp.linalg.solve(cov + ridge(cov), cross.T).T
+    eps = eps - b @ y
+    gram = (eps * w) @ eps.T
+    chol = jnp.linalg.cholesky(gram + ridge(gram))
+    eps = jax.scipy.linalg.solve_triangular(chol, eps, lower=True)
+    out = x + basis @ (a @ eps)
+    # Fewer effectively weighted particles than the directions (and the mean) cannot carry a
+    # covariance of rank k: then the whitening above only magnifies rounding.
+    ess = 1.0 / jnp.sum(w * w)
+    ok = jnp.all(jnp.isfinite(out)) & (ess > k + 1)
+    return jnp.where(ok, out, x)
+
+
+def spread_floor(
+    key: Array,
+    q: Float[Array, "10 n_particles"],
+    log_weights: Float[Array, "n_particles"],
+    params: HumanParams,
+    noise: ObservationNoise,
+    spread: NullSpaceSpread,
+) -> Float[Array, "10 n_particles"]:
+    """The predicted postures with their spread along the free directions raised to the floor.
+
+    ``spread_jitter`` along ``free_directions`` at the cloud's weighted mean, with target
+    ``N^T diag(spread.std^2) N`` (module docstring).
+
+    Args:
+        key: PRNG key.
+        q: the predicted postures (rad), (10, n_particles).
+        log_weights: their normalised log-weights, (n_particles,).
+        params: the person (the grip Jacobian).
+        noise: the observation noise (the Jacobian's whitening).
+        spread: the floor.
+
+    Returns:
+        (10, n_particles).
+    """
+    dtype = q.dtype
+    w = jnp.exp(log_weights).astype(dtype)
+    basis = free_directions(q @ w, params, noise, spread.n_free)
+    std = jnp.broadcast_to(jnp.asarray(spread.std, dtype), (N_JOINTS,))
+    target = (basis * (std * std)[:, None]).T @ basis
+    return spread_jitter(key, q, log_weights, basis, target)

@@ -1,0 +1,159 @@
+"""The spread floor (``estimation.NullSpaceSpread``, ``estimation._spread``) does what it says.
+
+``spread_jitter`` against NumPy: the weighted mean and every coordinate outside the basis are
+kept, and the weighted covariance along the basis becomes ``C + (T - C)_+``. ``free_directions``
+spans the grip Jacobian's null space. In the filter, the floor widens the cloud along the free
+directions while the grip stays on the observation; bad settings raise naming the field; a new
+``std`` does not recompile.
+"""
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from estimation import (
+    WORKING_POSTURE,
+    WORKING_POSTURE_FILTER,
+    NullSpaceSpread,
+    ParticleFilterConfig,
+    run_particle_filter,
+    simulate_observations,
+)
+from estimation._observation import ObservationNoise
+from estimation._spread import free_directions, spread_jitter
+from kinematics import default_params, hand_jacobian, hand_pose
+from tests.conftest import assert_close
+from tests.test_pf_matches_kalman import LinearGaussianModel
+
+
+def _weighted_moments(x, w, basis):
+    m = x @ w
+    y = basis.T @ (x - m[:, None])
+    return m, (y * w) @ y.T
+
+
+def _positive_part(d):
+    lam, v = np.linalg.eigh(0.5 * (d + d.T))
+    return (v * np.maximum(lam, 0.0)) @ v.T
+
+
+@pytest.mark.parametrize("case", ["narrow", "mixed", "wide"])
+def test_jitter_keeps_the_mean_and_sets_the_covariance(rng, case):
+    d, k, n = 10, 4, 3000
+    basis, _ = np.linalg.qr(rng.normal(size=(d, k)))
+    scale = {"narrow": 0.01, "mixed": 1.0, "wide": 10.0}[case]
+    x = rng.normal(size=(d, n)) * scale + rng.normal(size=(d, 1))
+    w = rng.gamma(2.0, size=n)
+    w /= w.sum()
+    a = rng.normal(size=(k, k))
+    target = a @ a.T / k + 0.5 * np.eye(k)
+    m0, c0 = _weighted_moments(x, w, basis)
+    out = np.asarray(spread_jitter(jax.random.key(3), jnp.asarray(x), jnp.log(jnp.asarray(w)),
+                                   jnp.asarray(basis), jnp.asarray(target)))
+    m1, c1 = _weighted_moments(out, w, basis)
+    assert_close(m1, m0, atol=1e-10)
+    outside = np.eye(d) - basis @ basis.T
+    assert_close(outside @ (out - x), np.zeros_like(x), atol=1e-10)
+    want = c0 + _positive_part(target - c0)
+    assert_close(c1, want, atol=1e-8 * max(1.0, np.abs(want).max()))
+    if case == "narrow":  # every direction below the target: the covariance is the target
+        assert_close(c1, target, atol=1e-8)
+    if case == "wide":  # already wider everywhere: nothing is added
+        assert_close(out, x, atol=0.0)
+    else:
+        assert np.abs(out - x).max() > 0.0
+
+
+def test_jitter_leaves_a_single_surviving_particle_alone():
+    x = jnp.asarray(np.random.default_rng(0).normal(size=(10, 64)))
+    lw = jnp.full((64,), -jnp.inf).at[5].set(0.0)
+    out = spread_jitter(jax.random.key(0), x, lw, jnp.eye(10)[:, :4], jnp.eye(4))
+    assert_close(out, x, atol=0.0)
+
+
+def test_free_directions_span_the_grip_jacobians_null_space():
+    q = jnp.asarray(WORKING_POSTURE) + 0.1
+    params = default_params()
+    basis = np.asarray(free_directions(q, params, ObservationNoise(), 4))
+    jac = np.asarray(hand_jacobian(q, params))
+    assert_close(basis.T @ basis, np.eye(4), atol=1e-12)
+    assert_close(jac @ basis, np.zeros((6, 4)), atol=1e-12)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(std=0.0), "std"), (dict(std=-0.1), "std"), (dict(std=np.nan), "std"),
+    (dict(std=np.inf), "std"), (dict(std=True), "std"), (dict(n_free=0), "n_free"),
+    (dict(n_free=11), "n_free"), (dict(n_free=2.0), "n_free"),
+])
+def test_bad_settings_raise_naming_the_field(kwargs, field):
+    with pytest.raises(ValueError, match=f"NullSpaceSpread.{field}"):
+        NullSpaceSpread(**kwargs)
+
+
+def test_the_filter_checks_its_spread_setting():
+    obs = simulate_observations(jnp.zeros((3, 10)), jnp.zeros((3, 10)), 0.01)
+    bad = ParticleFilterConfig(n_particles=16, spread=NullSpaceSpread(std=np.ones(3)))
+    with pytest.raises(ValueError, match="config.spread.std"):
+        run_particle_filter(jax.random.key(0), obs, config=bad)
+    with pytest.raises(TypeError, match="config.spread"):
+        run_particle_filter(jax.random.key(0), obs,
+                            config=ParticleFilterConfig(n_particles=16, spread=0.1))
+
+    @jax.tree_util.register_dataclass
+    @dataclasses.dataclass(frozen=True)
+    class Obs:
+        q: jax.Array
+        dt: jax.Array
+
+    cfg = ParticleFilterConfig(n_particles=16, spread=NullSpaceSpread())
+    with pytest.raises(ValueError, match="config.spread needs the grip model"):
+        run_particle_filter(jax.random.key(0), Obs(q=jnp.zeros((3, 10)), dt=jnp.full(3, 0.1)),
+                            config=cfg, model=LinearGaussianModel(obs_std=0.1))
+
+
+def test_the_floor_widens_the_free_directions_and_keeps_the_grip():
+    # A person holding still in the working posture; the filter with and without the floor.
+    n_steps, n = 60, 1000
+    q_true = jnp.tile(jnp.asarray(WORKING_POSTURE), (n_steps, 1))
+    obs = simulate_observations(q_true, jnp.zeros_like(q_true), 0.01)
+    base = dataclasses.replace(WORKING_POSTURE_FILTER, n_particles=n, spread=None)
+    floor = dataclasses.replace(base, spread=NullSpaceSpread(std=np.radians(8.0)))
+    outs = {}
+    for name, cfg in (("off", base), ("on", floor)):
+        final, outs[name] = run_particle_filter(jax.random.key(5), obs, config=cfg)
+    params = default_params()
+    basis = np.asarray(free_directions(jnp.asarray(WORKING_POSTURE), params,
+                                       ObservationNoise(), 4))
+    target = basis.T @ (np.radians(8.0) ** 2 * np.eye(10)) @ basis
+
+    def free_spread(cfg):
+        final, _ = run_particle_filter(jax.random.key(5), obs, config=cfg)
+        q = np.asarray(final.q)
+        w = np.exp(np.asarray(final.log_weights))
+        return _weighted_moments(q.T, w, basis)[1]
+
+    c_off, c_on = free_spread(base), free_spread(floor)
+    # Without the floor the cloud has collapsed well below the target along the free
+    # directions; with it, the spread there is of the target's size (the last likelihood and
+    # resampling trim a little of what the prediction added).
+    assert np.trace(c_off) < 0.3 * np.trace(target)
+    assert 0.6 * np.trace(target) < np.trace(c_on) < 1.5 * np.trace(target)
+    # Both follow the hand: the mean posture's grip stays on the observed one.
+    grip = jax.vmap(lambda q: hand_pose(q, params)[0])
+    for name in ("off", "on"):
+        err = np.linalg.norm(np.asarray(grip(outs[name].mean))[-20:] - np.asarray(
+            obs.position)[-20:], axis=1)
+        assert float(np.median(err)) < 0.01, name
+
+
+def test_a_new_std_does_not_recompile():
+    obs = simulate_observations(jnp.zeros((4, 10)), jnp.zeros((4, 10)), 0.01)
+    cfg = ParticleFilterConfig(n_particles=32, spread=NullSpaceSpread(std=0.1))
+    run_particle_filter(jax.random.key(0), obs, config=cfg)
+    size = run_particle_filter._cache_size()
+    cfg2 = dataclasses.replace(cfg, spread=NullSpaceSpread(std=0.2))
+    run_particle_filter(jax.random.key(0), obs, config=cfg2)
+    assert run_particle_filter._cache_size() == size
