@@ -161,7 +161,7 @@ def spread_jitter(
     w = jnp.exp(log_weights).astype(dtype)
     m = x @ w
     y = basis.T @ (x - m[:, None])  # (k, n)
-    cov = (y * w) @ y.T
+    cov = (y * w[None, :]) @ y.T
     diff = target - cov
     lam, vec = jnp.linalg.eigh(0.5 * (diff + diff.T))
     a = vec * jnp.sqrt(jnp.maximum(lam, 0.0))[None, :]  # A A^T = (target - C)_+
@@ -171,10 +171,10 @@ def spread_jitter(
     tiny = jnp.asarray(np.finfo(np.dtype(dtype)).tiny, dtype) ** 0.5
     ridge = lambda s: (1e-12 * jnp.trace(s) / k + tiny) * eye
     # Remove the part of eps explained by y, under the weights: eps <- eps - B y.
-    cross = (eps * w) @ y.T  # (k, k)
+    cross = (eps * w[None, :]) @ y.T  # (k, k)
     b = jnp.linalg.solve(cov + ridge(cov), cross.T).T
     eps = eps - b @ y
-    gram = (eps * w) @ eps.T
+    gram = (eps * w[None, :]) @ eps.T
     chol = jnp.linalg.cholesky(gram + ridge(gram))
     eps = jax.scipy.linalg.solve_triangular(chol, eps, lower=True)
     out = x + basis @ (a @ eps)

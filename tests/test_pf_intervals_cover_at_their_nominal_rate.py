@@ -93,10 +93,17 @@ def test_intervals_cover_the_truth_at_their_nominal_rates(rng):
 def test_quantiles_are_none_by_default_and_the_levels_are_checked():
     cfg = ParticleFilterConfig(n_particles=16)
     assert cfg.quantile_levels == ()
-    for bad in ((0.0, 0.5), (1.0,), [0.5], (True,), (0.5, "x")):
+    for bad in ((0.0, 0.5), (1.0,), (0.5, -0.1), (0.5, float("nan"))):
         try:
             dataclasses.replace(cfg, quantile_levels=bad)
         except ValueError as e:
+            assert "quantile_levels" in str(e)
+        else:
+            raise AssertionError(f"quantile_levels={bad!r} was accepted")
+    for bad in ([0.5], (True,), (0.5, "x")):  # not a tuple of numbers: ours, or beartype's
+        try:
+            dataclasses.replace(cfg, quantile_levels=bad)
+        except (ValueError, TypeError) as e:
             assert "quantile_levels" in str(e)
         else:
             raise AssertionError(f"quantile_levels={bad!r} was accepted")
