@@ -113,12 +113,14 @@ class ParticleFilterConfig:
             spread along the directions the pose leaves free), with its own start posture,
             separate from ``restoring.rest_posture``. Needs the grip model and a first observation
             (``run_particle_filter`` and ``filter_init`` have one; ``pf_init`` does not).
-        spread: None (default: the paper's bootstrap filter) or a ``NullSpaceSpread``: each
-            prediction raises the cloud's spread along the directions the grip pose leaves free
-            to at least its ``std`` (``estimation._spread``: zero-mean jitter along the null
-            space of the grip Jacobian at the cloud's mean, sized from the cloud's own
-            covariance there). It makes the posterior spread honest along those directions
-            (the bootstrap cloud collapses there). Needs the grip model.
+        spread: None (default: the cloud's own spread is reported) or a ``NullSpaceSpread``:
+            the reported posterior (``std``, ``quantiles``, ``risk_histogram``) is a resampled
+            copy of the cloud with its spread along the directions the grip pose leaves free
+            raised to at least the floor's ``std`` (``estimation._spread``: zero-mean jitter
+            along the null space of the grip Jacobian, sized from the copy's own covariance
+            there). The bootstrap cloud collapses along those directions; the floor makes the
+            reported spread honest there. The mean, the MAP and the cloud the filter carries
+            are unchanged. Needs the grip model.
         quantile_levels: levels in (0, 1) (static tuple) at which every step reports the
             weighted quantiles of each joint over the cloud (``ParticleFilterOutput.quantiles``,
             e.g. ``(0.05, 0.25, 0.75, 0.95)`` for the central 50% and 90% intervals); the
@@ -205,15 +207,17 @@ class ParticleFilterOutput:
         mean: weighted mean posture (rad), (10,).
         mean_qdot: weighted mean joint velocity (rad/s), (10,).
         map: the highest-weighted particle's posture (the cloud's MAP estimate) (rad), (10,).
-        std: weighted standard deviation per joint (rad), (10,). Not a calibrated bound: the
-            cloud collapses along the directions the hand pose leaves open, and in the
-            synthetic study the truth was within 2 std of the mean for 7% (23% with the
-            restoring force) of frame-joint pairs.
+        std: standard deviation per joint of the reported posterior (rad), (10,): the
+            weighted cloud's, or with ``config.spread`` its copy with the spread floor. Without
+            the floor it is not a calibrated bound: the cloud collapses along the directions
+            the hand pose leaves open, and in the synthetic study the truth was within 2 std of
+            the mean for 7% (12-16% with the restoring force) of frame-joint pairs.
         ess: effective sample size before resampling, in [1, n_particles], ().
-        risk_histogram: posterior probability of RULA grand score 1..7, (7,); zeros without
-            ``risk_fn``.
-        quantiles: weighted quantiles of each joint over the cloud at
-            ``config.quantile_levels`` (rad), (n_levels, 10); (0, 10) without levels.
+        risk_histogram: posterior probability of RULA grand score 1..7 (of the reported
+            posterior), (7,); zeros without ``risk_fn``.
+        quantiles: quantiles of each joint over the reported posterior (the weighted cloud,
+            or the spread floor's copy) at ``config.quantile_levels`` (rad), (n_levels, 10);
+            (0, 10) without levels.
         resampled: whether the cloud was resampled after this step, () bool.
         degenerate: every predicted particle had weight zero, the step was skipped, () bool.
         log_evidence: log p(z_t | z_1:t-1) up to the likelihood's constant, ().
@@ -360,22 +364,37 @@ def _check_lock_on_use(config, model, first_obs) -> None:
     _check_obs(first_obs, batched=False)
 
 
-def _summary(x, log_weights, ess, resampled, degenerate, log_evidence, risk_fn, levels=()):
-    """The posterior summary of the weighted cloud ``x`` (20, n_particles)."""
-    w = jnp.exp(log_weights)
+def _moments(x, w):
     mean = x @ w
     var = (x - mean[:, None]) ** 2 @ w
     pos = var > 0
     std = jnp.where(pos, jnp.sqrt(jnp.where(pos, var, jnp.ones_like(var))), jnp.zeros_like(var))
+    return mean, std
+
+
+def _summary(x, log_weights, ess, resampled, degenerate, log_evidence, risk_fn, levels=(),
+             report=None):
+    """The posterior summary of the weighted cloud ``x`` (20, n_particles); with ``report``
+    (10, n_particles, equally weighted: the spread floor's copy) the postures' spread,
+    quantiles and RULA distribution are that copy's."""
+    w = jnp.exp(log_weights)
+    mean, std = _moments(x, w)
     q = x[:N_JOINTS]
+    q_rep, lw_rep = q, log_weights
+    if report is not None:
+        n = log_weights.shape[0]
+        lw_rep = jnp.full_like(log_weights, -jnp.log(jnp.asarray(n, log_weights.dtype)))
+        q_rep = report
+        std = std.at[:N_JOINTS].set(_moments(q_rep, jnp.exp(lw_rep))[1])
+    w_rep = jnp.exp(lw_rep)
     if risk_fn is None:
         hist = jnp.zeros((N_RISK_BINS,), x.dtype)
     else:
-        scores = jax.vmap(risk_fn, in_axes=1)(q)
+        scores = jax.vmap(risk_fn, in_axes=1)(q_rep)
         onehot = jax.nn.one_hot(jnp.asarray(scores) - 1, N_RISK_BINS, dtype=x.dtype)
-        hist = w @ onehot
+        hist = w_rep @ onehot
     if levels:
-        quantiles = weighted_quantiles(q, log_weights, levels)
+        quantiles = weighted_quantiles(q_rep, lw_rep, levels)
     else:
         quantiles = jnp.zeros((0, N_JOINTS), x.dtype)
     return ParticleFilterOutput(
@@ -419,11 +438,6 @@ def _cloud_step(key, x, log_weights, obs, model, config):
     q_free = pred[:N_JOINTS]
     qdot_free = pred[N_JOINTS:] - dt * (per_joint(spring.stiffness) * (q - rest)
                                         + per_joint(spring.damping) * qdot)
-    if config.spread is not None:
-        # The floor on the spread along the free directions (``_spread``), under the weights the
-        # cloud carries into this step; its own key, so the other draws stay those without it.
-        q_free = spread_floor(jax.random.fold_in(k_pred, 1), q_free, log_weights,
-                              model._params, model.noise, config.spread)
     lo, hi = model.joint_limits()
     lo, hi = lo.astype(dtype)[:, None], hi.astype(dtype)[:, None]
     stopped = (q_free < lo) | (q_free > hi)
@@ -453,8 +467,17 @@ def _cloud_step(key, x, log_weights, obs, model, config):
         return cloud[:, idx], jnp.full_like(lw, -jnp.log(jnp.asarray(n, lw.dtype)))
 
     out_x, out_lw = jax.lax.cond(do_resample, resample, lambda a: a, (pred, new_lw))
+    report = None
+    if config.spread is not None:
+        # The reported posterior (``_spread``): a resampled copy of the weighted cloud with the
+        # spread floor along the free directions; its own keys, so the filter draws what it drew
+        # without it, and the cloud carried on is untouched.
+        k_copy, k_floor = jax.random.split(jax.random.fold_in(k_pred, 1))
+        uniform = jnp.full_like(new_lw, -jnp.log(jnp.asarray(n, new_lw.dtype)))
+        copy = pred[:N_JOINTS][:, systematic_resample(k_copy, new_lw)]
+        report = spread_floor(k_floor, copy, uniform, model._params, model.noise, config.spread)
     out = _summary(pred, new_lw, ess, do_resample, degenerate, log_evidence, config.risk_fn,
-                   config.quantile_levels)
+                   config.quantile_levels, report)
     return out_x, out_lw, out
 
 

@@ -8,23 +8,31 @@ genealogy coalesces, and its spread along the free directions shrinks to the lit
 noise regrows between two resamplings. In the synthetic study the truth was then within 2
 posterior standard deviations for only 7-16% of frame-joint pairs.
 
-``NullSpaceSpread`` says how far a person's posture typically sits from the filter's rest
-posture, per joint (``std``, rad). Each prediction step, ``spread_floor`` measures the predicted
-cloud's weighted covariance ``C`` along the free directions ``N`` (the ``n_free`` right singular
-vectors of the noise-whitened grip Jacobian at the cloud's weighted mean with the smallest
-singular values, ``hand_jacobian``), compares it with the target ``T = N^T diag(std^2) N``, and
-adds zero-mean jitter along ``N`` with covariance ``(T - C)_+`` (the positive part of the
-symmetric difference, by eigendecomposition): the cloud's spread along ``N`` is then at least
-``T``, and where it was already wider nothing is added. The jitter is drawn so that, under the
-cloud's weights, it has mean exactly zero, covariance exactly ``(T - C)_+`` and no correlation
-with the cloud's own free coordinates (``spread_jitter``): the weighted mean and every
-coordinate outside ``N`` are unchanged, and the new covariance along ``N`` is ``C + (T - C)_+``
-(``tests/test_spread_floor_sets_the_covariance_it_claims.py`` checks all three against NumPy).
+``NullSpaceSpread`` says how far a person's posture typically sits from the posture the filter
+tracks, per joint (``std``, rad), along what the hand does not show. It enters the posterior the
+filter *reports*, not its motion model: each step the weighted cloud is resampled into a copy,
+and ``spread_floor`` measures the copy's covariance ``C`` along the free directions ``N`` (the
+``n_free`` right singular vectors of the noise-whitened grip Jacobian at the copy's mean with the
+smallest singular values, ``hand_jacobian``), compares it with the target
+``T = N^T diag(std^2) N``, and adds zero-mean jitter along ``N`` with covariance ``(T - C)_+``
+(the positive part of the symmetric difference, by eigendecomposition). The reported spread,
+quantiles and RULA distribution are the copy's; the mean, the MAP and the cloud the filter
+carries on are untouched, so the estimate is exactly the filter's without the floor. The jitter
+is drawn so that, under the weights, it has mean exactly zero, covariance exactly
+``(T - C)_+`` and no correlation with the cloud's own free coordinates (``spread_jitter``): the
+mean and every coordinate outside ``N`` are kept, and the covariance along ``N`` becomes
+``C + (T - C)_+`` (``tests/test_spread_floor_sets_the_covariance_it_claims.py`` checks all
+three against NumPy).
 
-It is the motion model's statement that the person may sit anywhere within ``std`` of the rest
-posture along what the hand does not show: a prior of the person's habits, as the restoring
-force is a prior of their return to it. Chosen sizes and what they bought are on the results
-pages of the estimation studies.
+Why not in the motion model: ``N`` is only the tangent of a curved set of postures that fit the
+hand. Jitter of the whole missing spread in each prediction moved particles off that set, the
+sharp likelihood kept a few and the mean random-walked (on the synthetic study's tuning
+participants 13.0 / 28.9 deg median / upper quartile, the constant-velocity filter's error);
+raised at a quarter of a second's rate it still cost accuracy (5.2 / 9.4 against 3.2 / 6.0 deg on
+six tuning trials) and reached only about 40% 2-sd coverage. Reported, the floor is the
+hierarchical statement "the person's posture is the tracked one plus their own offset along what
+the hand leaves free", and it cannot move the estimate. The sizes chosen and what they bought are
+on the results pages of the estimation studies.
 """
 
 # ruff: noqa: F821  (jaxtyping dimension names such as "n_particles" are not Python names)
@@ -125,16 +133,18 @@ def spread_jitter(
     log_weights: Float[Array, "n_particles"],
     basis: Float[Array, "d k"],
     target: Float[Array, "k k"],
+    fraction: ArrayLike = 1.0,
 ) -> Float[Array, "d n_particles"]:
-    """Jitter a weighted cloud along ``basis`` so that its covariance there is at least ``target``.
+    """Jitter a weighted cloud along ``basis`` toward a covariance of at least ``target`` there.
 
     With ``y = basis^T (x - m)`` the cloud's coordinates along the (orthonormal) ``basis``
     around its weighted mean ``m`` and ``C`` their weighted covariance, returns
-    ``x + basis A e`` with ``A A^T = (target - C)_+`` (the positive part, by eigendecomposition)
+    ``x + basis A e`` with ``A A^T = fraction (target - C)_+`` (the positive part, by
+    eigendecomposition)
     and ``e`` (k, n_particles) standard normals made exactly, under the weights, zero-mean,
     uncorrelated with ``y`` and of identity covariance (weighted Gram-Schmidt, then whitening
     by Cholesky). So the weighted mean and every coordinate orthogonal to ``basis`` are kept,
-    and the weighted covariance along ``basis`` becomes ``C + (target - C)_+`` (up to rounding
+    and the weighted covariance along ``basis`` becomes ``C + fraction (target - C)_+`` (rounding
     and a ridge of 1e-12 of the traces). If the cloud is too degenerate for that (fewer
     effectively weighted particles than ``k + 1``, a non-finite result) it is returned unchanged.
 
@@ -144,6 +154,7 @@ def spread_jitter(
         log_weights: normalised log-weights, (n_particles,).
         basis: orthonormal directions, (d, k).
         target: the covariance wanted along them, (k, k), symmetric.
+        fraction: the share of the missing covariance added, in [0, 1], ().
 
     Returns:
         The jittered cloud, (d, n_particles).
@@ -161,28 +172,35 @@ def spread_jitter(
     w = jnp.exp(log_weights).astype(dtype)
     m = x @ w
     y = basis.T @ (x - m[:, None])  # (k, n)
-    cov = (y * w[None, :]) @ y.T
+    eps = _random.normal(key, (k, n + (n % 2)), dtype)[:, :n]
+    # Every weighted second moment of [eps; y] in one pass over the cloud; the rest is (k, k)
+    # algebra (a triangular solve over the whole cloud was most of the cost).
+    z = jnp.concatenate([eps, y])
+    z_mean = z @ w
+    moments = (z * w[None, :]) @ z.T - jnp.outer(z_mean, z_mean)
+    s_ee, s_ey, cov = moments[:k, :k], moments[:k, k:], moments[k:, k:]
     diff = target - cov
     lam, vec = jnp.linalg.eigh(0.5 * (diff + diff.T))
-    a = vec * jnp.sqrt(jnp.maximum(lam, 0.0))[None, :]  # A A^T = (target - C)_+
-    eps = _random.normal(key, (k, n + (n % 2)), dtype)[:, :n]
-    eps = eps - (eps @ w)[:, None]
+    lam = jnp.asarray(fraction, dtype) * jnp.maximum(lam, 0.0)
+    a = vec * jnp.sqrt(lam)[None, :]  # A A^T = fraction (target - C)_+
     eye = jnp.eye(k, dtype=dtype)
     tiny = jnp.asarray(np.finfo(np.dtype(dtype)).tiny, dtype) ** 0.5
-    ridge = lambda s: (1e-12 * jnp.trace(s) / k + tiny) * eye
-    # Remove the part of eps explained by y, under the weights: eps <- eps - B y.
-    cross = (eps * w[None, :]) @ y.T  # (k, k)
-    b = jnp.linalg.solve(cov + ridge(cov), cross.T).T
-    eps = eps - b @ y
-    gram = (eps * w[None, :]) @ eps.T
-    chol = jnp.linalg.cholesky(gram + ridge(gram))
-    eps = jax.scipy.linalg.solve_triangular(chol, eps, lower=True)
-    out = x + basis @ (a @ eps)
+    ridge = lambda c: (1e-12 * jnp.trace(c) / k + tiny) * eye
+    # e = L^-1 (eps - mean - B y), B = S_ey C^-1: under the weights zero-mean, uncorrelated
+    # with y, and of covariance L^-1 (S_ee - B S_ye) L^-T = I for L the Cholesky factor of the
+    # Schur complement.
+    b = jnp.linalg.solve(cov + ridge(cov), s_ey.T).T
+    schur = s_ee - b @ s_ey.T
+    chol = jnp.linalg.cholesky(0.5 * (schur + schur.T) + ridge(schur))
+    lift = basis @ a @ jnp.linalg.inv(chol)  # (d, k): the jitter is lift @ e
     # Fewer effectively weighted particles than the directions (and the mean) cannot carry a
-    # covariance of rank k: then the whitening above only magnifies rounding.
+    # covariance of rank k: the whitening would only magnify rounding. Then nothing is added.
     ess = 1.0 / jnp.sum(w * w)
-    ok = jnp.all(jnp.isfinite(out)) & (ess > k + 1)
-    return jnp.where(ok, out, x)
+    lift_b = lift @ b
+    ok = jnp.all(jnp.isfinite(lift)) & jnp.all(jnp.isfinite(lift_b)) & (ess > k + 1)
+    lift, lift_b = jnp.where(ok, lift, 0.0), jnp.where(ok, lift_b, 0.0)
+    shift = lift @ z_mean[:k]  # the jitter's weighted mean before centring, (d,)
+    return x + lift @ eps - lift_b @ y - shift[:, None]
 
 
 def spread_floor(
@@ -193,7 +211,7 @@ def spread_floor(
     noise: ObservationNoise,
     spread: NullSpaceSpread,
 ) -> Float[Array, "10 n_particles"]:
-    """The predicted postures with their spread along the free directions raised to the floor.
+    """The predicted postures with their spread along the free directions raised toward the floor.
 
     ``spread_jitter`` along ``free_directions`` at the cloud's weighted mean, with target
     ``N^T diag(spread.std^2) N`` (module docstring).

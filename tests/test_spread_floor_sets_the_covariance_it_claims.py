@@ -1,10 +1,10 @@
 """The spread floor (``estimation.NullSpaceSpread``, ``estimation._spread``) does what it says.
 
 ``spread_jitter`` against NumPy: the weighted mean and every coordinate outside the basis are
-kept, and the weighted covariance along the basis becomes ``C + (T - C)_+``. ``free_directions``
-spans the grip Jacobian's null space. In the filter, the floor widens the cloud along the free
-directions while the grip stays on the observation; bad settings raise naming the field; a new
-``std`` does not recompile.
+kept, and the weighted covariance along the basis becomes ``C + f (T - C)_+``.
+``free_directions`` spans the grip Jacobian's null space. In the filter, the floor widens the
+reported spread by what it claims while the estimate and the cloud stay the filter's own; bad
+settings raise naming the field; a new ``std`` does not recompile.
 """
 
 import dataclasses
@@ -40,11 +40,12 @@ def _positive_part(d):
     return (v * np.maximum(lam, 0.0)) @ v.T
 
 
-@pytest.mark.parametrize("case", ["narrow", "mixed", "wide"])
+@pytest.mark.parametrize("case", ["narrow", "mixed", "wide", "partial"])
 def test_jitter_keeps_the_mean_and_sets_the_covariance(rng, case):
     d, k, n = 10, 4, 3000
     basis, _ = np.linalg.qr(rng.normal(size=(d, k)))
-    scale = {"narrow": 0.01, "mixed": 1.0, "wide": 10.0}[case]
+    scale = {"narrow": 0.01, "mixed": 1.0, "wide": 10.0, "partial": 1.0}[case]
+    fraction = 0.3 if case == "partial" else 1.0
     x = rng.normal(size=(d, n)) * scale + rng.normal(size=(d, 1))
     w = rng.gamma(2.0, size=n)
     w /= w.sum()
@@ -52,12 +53,12 @@ def test_jitter_keeps_the_mean_and_sets_the_covariance(rng, case):
     target = a @ a.T / k + 0.5 * np.eye(k)
     m0, c0 = _weighted_moments(x, w, basis)
     out = np.asarray(spread_jitter(jax.random.key(3), jnp.asarray(x), jnp.log(jnp.asarray(w)),
-                                   jnp.asarray(basis), jnp.asarray(target)))
+                                   jnp.asarray(basis), jnp.asarray(target), fraction))
     m1, c1 = _weighted_moments(out, w, basis)
     assert_close(m1, m0, atol=1e-10)
     outside = np.eye(d) - basis @ basis.T
     assert_close(outside @ (out - x), np.zeros_like(x), atol=1e-10)
-    want = c0 + _positive_part(target - c0)
+    want = c0 + fraction * _positive_part(target - c0)
     assert_close(c1, want, atol=1e-8 * max(1.0, np.abs(want).max()))
     if case == "narrow":  # every direction below the target: the covariance is the target
         assert_close(c1, target, atol=1e-8)
@@ -114,39 +115,37 @@ def test_the_filter_checks_its_spread_setting():
                             config=cfg, model=LinearGaussianModel(obs_std=0.1))
 
 
-def test_the_floor_widens_the_free_directions_and_keeps_the_grip():
+def test_the_floor_widens_the_reported_spread_and_leaves_the_estimate_alone():
     # A person holding still in the working posture; the filter with and without the floor.
     n_steps, n = 60, 1000
     q_true = jnp.tile(jnp.asarray(WORKING_POSTURE), (n_steps, 1))
     obs = simulate_observations(q_true, jnp.zeros_like(q_true), 0.01)
     base = dataclasses.replace(WORKING_POSTURE_FILTER, n_particles=n, spread=None)
-    floor = dataclasses.replace(base, spread=NullSpaceSpread(std=np.radians(8.0)))
-    outs = {}
-    for name, cfg in (("off", base), ("on", floor)):
-        final, outs[name] = run_particle_filter(jax.random.key(5), obs, config=cfg)
-    params = default_params()
-    basis = np.asarray(free_directions(jnp.asarray(WORKING_POSTURE), params,
-                                       ObservationNoise(), 4))
-    target = basis.T @ (np.radians(8.0) ** 2 * np.eye(10)) @ basis
-
-    def free_spread(cfg):
-        final, _ = run_particle_filter(jax.random.key(5), obs, config=cfg)
-        q = np.asarray(final.q)
-        w = np.exp(np.asarray(final.log_weights))
-        return _weighted_moments(q.T, w, basis)[1]
-
-    c_off, c_on = free_spread(base), free_spread(floor)
+    std = np.radians(8.0)
+    floor = dataclasses.replace(base, spread=NullSpaceSpread(std=std))
+    final_off, off = run_particle_filter(jax.random.key(5), obs, config=base)
+    final_on, on = run_particle_filter(jax.random.key(5), obs, config=floor)
+    # The estimate and the cloud carried on are the filter's own: the floor only reports.
+    assert_close(on.mean, off.mean, atol=0.0)
+    assert_close(on.map, off.map, atol=0.0)
+    assert_close(final_on.q, final_off.q, atol=0.0)
     # Without the floor the cloud has collapsed well below the target along the free
-    # directions; with it, the spread there is of the target's size (the last likelihood and
-    # resampling trim a little of what the prediction added).
-    assert np.trace(c_off) < 0.3 * np.trace(target)
-    assert 0.6 * np.trace(target) < np.trace(c_on) < 1.5 * np.trace(target)
+    # directions; with it, the reported variance grows by what the floor adds there: the
+    # target's trace (10 directions x std^2, projected on the 4 free ones: 4 std^2) less the
+    # little the cloud had.
+    basis = np.asarray(free_directions(jnp.asarray(WORKING_POSTURE), default_params(),
+                                       ObservationNoise(), 4))
+    q, w = np.asarray(final_off.q).T, np.exp(np.asarray(final_off.log_weights))
+    c_off = _weighted_moments(q, w, basis)[1]
+    target = 4 * std**2
+    assert np.trace(c_off) < 0.3 * target
+    added = np.sum(np.asarray(on.std)[-20:] ** 2 - np.asarray(off.std)[-20:] ** 2, axis=1)
+    assert np.all(added > 0.6 * target) and np.all(added < 1.2 * target), added / target
     # Both follow the hand: the mean posture's grip stays on the observed one.
-    grip = jax.vmap(lambda q: hand_pose(q, params)[0])
-    for name in ("off", "on"):
-        err = np.linalg.norm(np.asarray(grip(outs[name].mean))[-20:] - np.asarray(
-            obs.position)[-20:], axis=1)
-        assert float(np.median(err)) < 0.01, name
+    grip = jax.vmap(lambda x: hand_pose(x, default_params())[0])
+    err = np.linalg.norm(np.asarray(grip(on.mean))[-20:] - np.asarray(obs.position)[-20:],
+                         axis=1)
+    assert float(np.median(err)) < 0.01
 
 
 def test_a_new_std_does_not_recompile():

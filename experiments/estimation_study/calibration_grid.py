@@ -16,6 +16,7 @@ ships it.
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
 from pathlib import Path
 
@@ -145,14 +146,26 @@ def calibration_grid(out: Path, n_particles: int = 2000, variants=None,
     rows, rms = [], {}
     report = {"seed": TUNE_SEED, "tasks": list(GRID_TASKS), "trials": len(trials),
               "n_particles": n_particles, "load": f"{os.getloadavg()[0]:.1f}", "rows": rows}
+    previous = out / "calibration_grid.json"
+    if previous.is_file():  # a resumed grid: keep the rows done (same trials and particles)
+        old = json.loads(previous.read_text())
+        if (old["seed"], old["trials"], old["n_particles"]) == (TUNE_SEED, len(trials),
+                                                                 n_particles):
+            rows += old["rows"]
+            report["load"] = old["load"] + f", resumed at {report['load']}"
+    done = {(r["variant"], r["filter"]) for r in rows}
     for kind in filters:
         # The RMS error of the unchanged filter sizes the floor variants.
-        today = _run_variant(bases[kind], trials, key)
-        rms[kind] = np.asarray(today["rms_rad"])
-        rows.append({"variant": "today", "filter": kind, "what": VARIANTS["today"][0], **today})
-        write_files(out, {"calibration_grid.json": to_json(report),
-                          "calibration_grid.md": grid_markdown(report)})
-        for name in tqdm([n for n in names if n != "today"], desc=f"variants ({kind})"):
+        if ("today", kind) not in done:
+            today = _run_variant(bases[kind], trials, key)
+            rows.append({"variant": "today", "filter": kind, "what": VARIANTS["today"][0],
+                         **today})
+            write_files(out, {"calibration_grid.json": to_json(report),
+                              "calibration_grid.md": grid_markdown(report)})
+        rms[kind] = np.asarray(next(r for r in rows if (r["variant"], r["filter"])
+                                    == ("today", kind))["rms_rad"])
+        for name in tqdm([n for n in names if n != "today" and (n, kind) not in done],
+                         desc=f"variants ({kind})"):
             what, change = VARIANTS[name]
             # One floor for both filters: sized from the shipped (working-posture) filter.
             cfg = change(bases[kind], rms.get("working", rms[kind]))
