@@ -172,10 +172,19 @@ class ParticleFilterConfig:
 # wrist. Chosen by ``python -m experiments.estimation_study --tune`` on the participants of seed 1
 # (lowest median + upper quartile of the deviation; ``results/estimation_study/tuning.md``); the
 # reported study uses other people. Change it with ``dataclasses.replace``.
+#
+# Its spread floor (``NullSpaceSpread``, the reported posterior only: the estimate is the same
+# without it) was fixed on the same tuning participants (``python -m experiments.estimation_study
+# --calibration-grid``, ``results/estimation_study/calibration_grid.md``): 1.5 times the
+# filter's own per-joint RMS error there gave 2-sd coverage of 85-100% per joint; one step of
+# the rule "scale each joint's std by z(0.935) / z(its coverage)" (z the two-sided normal
+# quantile, coverage clipped to 0.998) gave these values, rounded to degrees.
 WORKING_POSTURE_FILTER = ParticleFilterConfig(
     accel_std=2.0, prior_mean=WORKING_POSTURE,
     restoring=RestoringForce.from_groups(trunk=4.0 * 25.0, arm=4.0, pronation=4.0 * 0.44,
-                                         wrist=4.0 * 0.44, rest_posture=WORKING_POSTURE))
+                                         wrist=4.0 * 0.44, rest_posture=WORKING_POSTURE),
+    spread=NullSpaceSpread(std=np.radians([5.0, 6.0, 4.0, 5.0, 14.0, 12.0, 12.0, 21.0, 20.0,
+                                           10.0])))
 for _leaf in jax.tree.leaves(WORKING_POSTURE_FILTER):
     if isinstance(_leaf, np.ndarray):
         _leaf.setflags(write=False)  # a shared constant: no one may change it in place

@@ -14,6 +14,7 @@ import numpy as np
 
 from estimation import (
     WORKING_POSTURE,
+    NullSpaceSpread,
     ObservationNoise,
     OnlineIKConfig,
     ParticleFilterConfig,
@@ -162,8 +163,16 @@ SETTINGS = Settings(
         restoring=RestoringForce.from_groups(trunk=100.0, arm=20.0, pronation=1.0, wrist=8.8,
                                              damping=(20.0, 8.944, 2.0, 5.933)),
         # Reported, not part of the motion model: the RULA distribution and the quantiles
-        # of the calibration measures (``common.calibration``).
-        risk_fn=rula_default_person, quantile_levels=INTERVAL_LEVELS),
+        # of the calibration measures (``common.calibration``), and the spread floor of the
+        # reported posterior (``estimation.NullSpaceSpread``), fixed on ADL001 before the
+        # held-out run with it (``--calibration-grid``, results/estimation_mocap/
+        # calibration_grid.md): 1.5 times the filter's own per-joint RMS deviation on ADL001
+        # gave 2-sd coverage of 74-100% per joint there; one step of the rule "scale each
+        # joint's std by z(0.935) / z(its coverage)" (z the two-sided normal quantile,
+        # coverage clipped to 0.998) gave these values, rounded to half degrees.
+        risk_fn=rula_default_person, quantile_levels=INTERVAL_LEVELS,
+        spread=NullSpaceSpread(std=np.radians([1.5, 1.0, 4.5, 33.5, 12.5, 10.0, 19.5, 19.5,
+                                               24.0, 17.0]))),
     online_ik=OnlineIKConfig(n_restarts=4, regularization_std=trunk_arm(0.005, 1.0)),
     traj_ik=TrajIKConfig(accel_std=30.0),
     rest_posture="learned",
