@@ -34,7 +34,16 @@ def main(argv=None) -> int:
                          f"participants of seed {TUNE_SEED} -> calibration_grid.json / .md")
     ap.add_argument("--grid-filters", nargs="+", choices=("working", "learned"),
                     default=["working"], help="the filters --calibration-grid runs")
+    ap.add_argument("--calibration-only", action="store_true",
+                    help="only the rest-posture filters, their calibration -> calibration.json "
+                         "/ .md / reliability.png (the study's other files are left alone)")
     args = ap.parse_args(argv)
+    if args.calibration_only:
+        from .run import run_calibration
+
+        run_calibration(args.out, args.seed, args.particles)
+        print((args.out / "calibration.md").read_text())
+        return 0
     if args.calibration_grid is not None:
         from .calibration_grid import VARIANTS, calibration_grid, grid_markdown
 

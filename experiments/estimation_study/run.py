@@ -23,10 +23,14 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 import dula_jax  # noqa: E402
-from estimation import WORKING_POSTURE, ParticleFilterConfig  # noqa: E402
+from estimation import (  # noqa: E402
+    WORKING_POSTURE,
+    ParticleFilterConfig,
+    run_particle_filter,  # noqa: E402
+)
 from kinematics import JOINT_NAMES  # noqa: E402
 
-from ..common.calibration import calibration_record, reliability_png  # noqa: E402
+from ..common.calibration import calibration_record, coverage_table, reliability_png  # noqa: E402
 from ..common.report import per_joint_list, to_json, write_files  # noqa: E402
 from ..common.statistics import deviation_stats, rula_agreement  # noqa: E402
 from .estimators import (  # noqa: E402
@@ -196,3 +200,55 @@ def write_outputs(run: StudyRun, out: Path) -> list[Path]:
              for m in FILTERS}, f"RULA distribution, seed {run.results['settings']['seed']}"),
         "max_rula.png": max_rula_plot(run.results["trials"])})
 
+
+
+def run_calibration(out: Path, seed: int = 0, n_particles: int = 2000,
+                    filters=("particle_filter_rest", "particle_filter_learned")) -> dict:
+    """The rest-posture filters alone on the participants of ``seed``: their calibration and
+    deviation, written to calibration.json / calibration.md / reliability.png under ``out``
+    after each filter (the estimates are the study's: the spread floor only reports)."""
+    import os
+
+    participants = make_participants(seed)
+    trials = []
+    for i, (person, task) in enumerate([(p, t) for p in participants for t in TASKS]):
+        q, _, obs = simulate_trial(person, task, seed=1000 * seed + i)
+        obs = add_sensor_noise(obs, np.random.default_rng(i))
+        trials.append((person, task, q, obs, np.asarray(_rula_frames(jnp.asarray(q)))))
+    configs = estimator_configs(n_particles=n_particles, learned_rest=learned_rest_posture(
+        TUNE_SEED))
+    key = jax.random.key(seed)
+    record = {"seed": seed, "n_particles": n_particles, "trials": len(trials),
+              "load_start": os.getloadavg()[0],
+              "spread_std_deg": _rest_record(configs["particle_filter_rest"])["spread_std_deg"],
+              "filters": {}}
+    for m in filters:
+        t0 = time.perf_counter()
+        parts, devs = [], []
+        for i, (person, _task, q, obs, rula) in enumerate(tqdm(trials, desc=m)):
+            # The key of ``run_methods``: every filter gets the first half of the trial's key.
+            k_pf, _ = jax.random.split(jax.random.fold_in(key, i))
+            _, post = run_particle_filter(k_pf, obs, person.params, configs[m])
+            post = jax.device_get(post)
+            parts.append((q, post, rula))
+            devs.append(np.degrees(np.abs(np.asarray(post.mean) - q)))
+        record["filters"][m] = {**_stats_block(np.concatenate(devs)),
+                                "calibration": calibration_summary(parts),
+                                "seconds": time.perf_counter() - t0}
+        record["load_end"] = os.getloadavg()[0]
+        cal = {LABELS[k]: v["calibration"] for k, v in record["filters"].items()}
+        lines = [f"# Calibration of the rest-posture filters, seed {seed}", "",
+                 f"{len(trials)} trials, {n_particles} particles, load average "
+                 f"{record['load_start']:.1f} -> {record['load_end']:.1f}. Overall deviation "
+                 "median / Q3 (deg): " + ", ".join(
+                     f"{LABELS[k]} {v['overall'][STAT_KEYS[0]]:.2f} / "
+                     f"{v['overall'][STAT_KEYS[1]]:.2f}" for k, v in record["filters"].items())
+                 + ".", "", "Per joint, 50% / 90% / 2-sd coverage (%), and the share of frames "
+                 "whose true RULA is in the 90% credible set:", ""]
+        lines += coverage_table(cal, JOINT_NAMES)
+        write_files(out, {"calibration.json": to_json(record),
+                          "calibration.md": "\n".join(lines) + "\n",
+                          "reliability.png": reliability_png(
+                              {k: v["reliability"] for k, v in cal.items()},
+                              f"RULA distribution, seed {seed}")})
+    return record
