@@ -52,7 +52,13 @@ from ._observation import (
     resolve_params,
 )
 from ._restoring import RestoringForce
-from ._smc import effective_sample_size, normalize_log_weights, systematic_resample
+from ._smc import (
+    effective_sample_size,
+    normalize_log_weights,
+    systematic_resample,
+    weighted_quantiles,
+)
+from ._spread import NullSpaceSpread, check_spread, spread_floor
 from ._xla import no_fusion_emitters
 
 N_RISK_BINS = 7  # RULA grand scores 1..7
@@ -81,7 +87,8 @@ def _default_prior_std() -> np.ndarray:
 class ParticleFilterConfig:
     """Configuration of the posture particle filter.
 
-    Static (changing them recompiles): ``n_particles``, ``risk_fn``. Everything else is traced.
+    Static (changing them recompiles): ``n_particles``, ``risk_fn``, ``quantile_levels``, and
+    whether ``spread`` and ``lock_on`` are set. Everything else is traced.
 
     Attributes:
         n_particles: number of particles (static).
@@ -106,6 +113,18 @@ class ParticleFilterConfig:
             spread along the directions the pose leaves free), with its own start posture,
             separate from ``restoring.rest_posture``. Needs the grip model and a first observation
             (``run_particle_filter`` and ``filter_init`` have one; ``pf_init`` does not).
+        spread: None (default: the cloud's own spread is reported) or a ``NullSpaceSpread``:
+            the reported posterior (``std``, ``quantiles``, ``risk_histogram``) is a resampled
+            copy of the cloud with its spread along the directions the grip pose leaves free
+            raised to at least the floor's ``std`` (``estimation._spread``: zero-mean jitter
+            along the null space of the grip Jacobian, sized from the copy's own covariance
+            there). The bootstrap cloud collapses along those directions; the floor makes the
+            reported spread honest there. The mean, the MAP and the cloud the filter carries
+            are unchanged. Needs the grip model.
+        quantile_levels: levels in (0, 1) (static tuple) at which every step reports the
+            weighted quantiles of each joint over the cloud (``ParticleFilterOutput.quantiles``,
+            e.g. ``(0.05, 0.25, 0.75, 0.95)`` for the central 50% and 90% intervals); the
+            default ``()`` reports none and costs nothing (the quantiles sort the cloud).
 
     Example:
         >>> import dataclasses
@@ -124,6 +143,8 @@ class ParticleFilterConfig:
     prior_std: ArrayLike = dataclasses.field(default_factory=_default_prior_std)
     restoring: RestoringForce = dataclasses.field(default_factory=RestoringForce)
     lock_on: LockOn | None = None
+    spread: NullSpaceSpread | None = None
+    quantile_levels: tuple[float, ...] = dataclasses.field(default=(), metadata=_static)
 
     def __post_init__(self):
         # Numbers a user writes are checked here; JAX arrays (traced leaves, and the pytrees JAX
@@ -137,6 +158,12 @@ class ParticleFilterConfig:
             for f in dataclasses.fields(ObservationNoise):
                 check_number(f"{owner}.noise", f.name, getattr(self.noise, f.name),
                              allow_inf=True)
+        levels = self.quantile_levels
+        if not isinstance(levels, tuple) or not all(
+                isinstance(v, float | int) and not isinstance(v, bool) and 0.0 < v < 1.0
+                for v in levels):
+            raise ValueError(f"{owner}.quantile_levels must be a tuple of numbers in (0, 1), "
+                             f"got {levels!r}")
 
 
 # The filter that ``python -m estimation`` runs: prior around ``WORKING_POSTURE``, acceleration
@@ -145,10 +172,19 @@ class ParticleFilterConfig:
 # wrist. Chosen by ``python -m experiments.estimation_study --tune`` on the participants of seed 1
 # (lowest median + upper quartile of the deviation; ``results/estimation_study/tuning.md``); the
 # reported study uses other people. Change it with ``dataclasses.replace``.
+#
+# Its spread floor (``NullSpaceSpread``, the reported posterior only: the estimate is the same
+# without it) was fixed on the same tuning participants (``python -m experiments.estimation_study
+# --calibration-grid``, ``results/estimation_study/calibration_grid.md``): 1.5 times the
+# filter's own per-joint RMS error there gave 2-sd coverage of 85-100% per joint; one step of
+# the rule "scale each joint's std by z(0.935) / z(its coverage)" (z the two-sided normal
+# quantile, coverage clipped to 0.998) gave these values, rounded to degrees.
 WORKING_POSTURE_FILTER = ParticleFilterConfig(
     accel_std=2.0, prior_mean=WORKING_POSTURE,
     restoring=RestoringForce.from_groups(trunk=4.0 * 25.0, arm=4.0, pronation=4.0 * 0.44,
-                                         wrist=4.0 * 0.44, rest_posture=WORKING_POSTURE))
+                                         wrist=4.0 * 0.44, rest_posture=WORKING_POSTURE),
+    spread=NullSpaceSpread(std=np.radians([5.0, 6.0, 4.0, 5.0, 14.0, 12.0, 12.0, 21.0, 20.0,
+                                           10.0])))
 for _leaf in jax.tree.leaves(WORKING_POSTURE_FILTER):
     if isinstance(_leaf, np.ndarray):
         _leaf.setflags(write=False)  # a shared constant: no one may change it in place
@@ -180,13 +216,17 @@ class ParticleFilterOutput:
         mean: weighted mean posture (rad), (10,).
         mean_qdot: weighted mean joint velocity (rad/s), (10,).
         map: the highest-weighted particle's posture (the cloud's MAP estimate) (rad), (10,).
-        std: weighted standard deviation per joint (rad), (10,). Not a calibrated bound: the
-            cloud collapses along the directions the hand pose leaves open, and in the
-            synthetic study the truth was within 2 std of the mean for 7% (23% with the
-            restoring force) of frame-joint pairs.
+        std: standard deviation per joint of the reported posterior (rad), (10,): the
+            weighted cloud's, or with ``config.spread`` its copy with the spread floor. Without
+            the floor it is not a calibrated bound: the cloud collapses along the directions
+            the hand pose leaves open, and in the synthetic study the truth was within 2 std of
+            the mean for 7% (12-16% with the restoring force) of frame-joint pairs.
         ess: effective sample size before resampling, in [1, n_particles], ().
-        risk_histogram: posterior probability of RULA grand score 1..7, (7,); zeros without
-            ``risk_fn``.
+        risk_histogram: posterior probability of RULA grand score 1..7 (of the reported
+            posterior), (7,); zeros without ``risk_fn``.
+        quantiles: quantiles of each joint over the reported posterior (the weighted cloud,
+            or the spread floor's copy) at ``config.quantile_levels`` (rad), (n_levels, 10);
+            (0, 10) without levels.
         resampled: whether the cloud was resampled after this step, () bool.
         degenerate: every predicted particle had weight zero, the step was skipped, () bool.
         log_evidence: log p(z_t | z_1:t-1) up to the likelihood's constant, ().
@@ -198,6 +238,7 @@ class ParticleFilterOutput:
     std: ArrayLike
     ess: ArrayLike
     risk_histogram: ArrayLike
+    quantiles: ArrayLike
     resampled: ArrayLike
     degenerate: ArrayLike
     log_evidence: ArrayLike
@@ -219,6 +260,8 @@ def _check_config(config: ParticleFilterConfig) -> None:
                        per_joint=("stiffness", "damping"), prefix="config.restoring")
     if config.lock_on is not None:
         check_lock_on(config.lock_on)
+    if config.spread is not None:
+        check_spread(config.spread)
 
 
 def _setup(params, config, model):
@@ -232,6 +275,7 @@ def _setup(params, config, model):
     if not isinstance(model, ObservationModel):
         raise TypeError(f"model must have joint_limits(), is_valid(q) and "
                         f"log_likelihood(q, qdot, obs), got {type(model).__name__}")
+    _check_spread_use(config, model)
     return config, model
 
 
@@ -283,6 +327,13 @@ def pf_init(
     return _init(key, model, config)
 
 
+def _check_spread_use(config, model) -> None:
+    """The spread floor needs the grip model (its free directions are the grip Jacobian's)."""
+    if config.spread is not None and not isinstance(model, GripModel):
+        raise ValueError(f"config.spread needs the grip model (params), not a "
+                         f"{type(model).__name__}")
+
+
 def _init(key, model, config, moments=None) -> ParticleState:
     """The prior cloud; ``moments`` (mean (10,), scale (10, 10)) replace the config's normal
     (lock-on): a correlated normal ``mean + scale @ z``, clipped to the joint limits."""
@@ -322,23 +373,43 @@ def _check_lock_on_use(config, model, first_obs) -> None:
     _check_obs(first_obs, batched=False)
 
 
-def _summary(x, log_weights, ess, resampled, degenerate, log_evidence, risk_fn):
-    """The posterior summary of the weighted cloud ``x`` (20, n_particles)."""
-    w = jnp.exp(log_weights)
+def _moments(x, w):
     mean = x @ w
     var = (x - mean[:, None]) ** 2 @ w
     pos = var > 0
     std = jnp.where(pos, jnp.sqrt(jnp.where(pos, var, jnp.ones_like(var))), jnp.zeros_like(var))
+    return mean, std
+
+
+def _summary(x, log_weights, ess, resampled, degenerate, log_evidence, risk_fn, levels=(),
+             report=None):
+    """The posterior summary of the weighted cloud ``x`` (20, n_particles); with ``report``
+    (10, n_particles, equally weighted: the spread floor's copy) the postures' spread,
+    quantiles and RULA distribution are that copy's."""
+    w = jnp.exp(log_weights)
+    mean, std = _moments(x, w)
     q = x[:N_JOINTS]
+    q_rep, lw_rep = q, log_weights
+    if report is not None:
+        n = log_weights.shape[0]
+        lw_rep = jnp.full_like(log_weights, -jnp.log(jnp.asarray(n, log_weights.dtype)))
+        q_rep = report
+        std = std.at[:N_JOINTS].set(_moments(q_rep, jnp.exp(lw_rep))[1])
+    w_rep = jnp.exp(lw_rep)
     if risk_fn is None:
         hist = jnp.zeros((N_RISK_BINS,), x.dtype)
     else:
-        scores = jax.vmap(risk_fn, in_axes=1)(q)
+        scores = jax.vmap(risk_fn, in_axes=1)(q_rep)
         onehot = jax.nn.one_hot(jnp.asarray(scores) - 1, N_RISK_BINS, dtype=x.dtype)
-        hist = w @ onehot
+        hist = w_rep @ onehot
+    if levels:
+        quantiles = weighted_quantiles(q_rep, lw_rep, levels)
+    else:
+        quantiles = jnp.zeros((0, N_JOINTS), x.dtype)
     return ParticleFilterOutput(
         mean=mean[:N_JOINTS], mean_qdot=mean[N_JOINTS:], map=q[:, jnp.argmax(log_weights)],
-        std=std[:N_JOINTS], ess=ess, risk_histogram=hist, resampled=resampled,
+        std=std[:N_JOINTS], ess=ess, risk_histogram=hist, quantiles=quantiles,
+        resampled=resampled,
         degenerate=degenerate, log_evidence=log_evidence,
     )
 
@@ -405,7 +476,17 @@ def _cloud_step(key, x, log_weights, obs, model, config):
         return cloud[:, idx], jnp.full_like(lw, -jnp.log(jnp.asarray(n, lw.dtype)))
 
     out_x, out_lw = jax.lax.cond(do_resample, resample, lambda a: a, (pred, new_lw))
-    out = _summary(pred, new_lw, ess, do_resample, degenerate, log_evidence, config.risk_fn)
+    report = None
+    if config.spread is not None:
+        # The reported posterior (``_spread``): a resampled copy of the weighted cloud with the
+        # spread floor along the free directions; its own keys, so the filter draws what it drew
+        # without it, and the cloud carried on is untouched.
+        k_copy, k_floor = jax.random.split(jax.random.fold_in(k_pred, 1))
+        uniform = jnp.full_like(new_lw, -jnp.log(jnp.asarray(n, new_lw.dtype)))
+        copy = pred[:N_JOINTS][:, systematic_resample(k_copy, new_lw)]
+        report = spread_floor(k_floor, copy, uniform, model._params, model.noise, config.spread)
+    out = _summary(pred, new_lw, ess, do_resample, degenerate, log_evidence, config.risk_fn,
+                   config.quantile_levels, report)
     return out_x, out_lw, out
 
 
@@ -644,6 +725,7 @@ def run_particle_filter(
     """
     check_side(side)
     if side == "left":
+        _check_mirror_levels(config)
         if model is not None:
             raise ValueError("side='left' mirrors the grip model; pass params, not model")
         _check_obs(observations, batched=True)
@@ -661,8 +743,26 @@ def run_particle_filter(
                                     qdot=mirror_posture(final.qdot))
         outputs = dataclasses.replace(outputs, mean=mirror_posture(outputs.mean),
                                       mean_qdot=mirror_posture(outputs.mean_qdot),
-                                      map=mirror_posture(outputs.map))
+                                      map=mirror_posture(outputs.map),
+                                      quantiles=_mirror_quantiles(outputs.quantiles))
     return final, outputs
+
+
+def _check_mirror_levels(config) -> None:
+    """A mirrored joint's quantile at level p is minus the mirror image's at 1 - p: the levels
+    must be symmetric about 1/2 for ``side="left"``."""
+    levels = () if config is None else config.quantile_levels
+    if not np.allclose(levels, [1.0 - v for v in reversed(levels)], rtol=0.0, atol=1e-12):
+        raise ValueError(f"side='left' needs config.quantile_levels symmetric about 0.5 "
+                         f"(p and 1 - p), got {levels!r}")
+
+
+def _mirror_quantiles(quantiles):
+    """Quantiles (n_steps, n_levels, 10) of the mirror image, levels symmetric: the joints that
+    change sign take minus the opposite level's quantile, the others keep theirs."""
+    flipped = mirror_posture(quantiles[:, ::-1, :])
+    keep = mirror_posture(jnp.ones((N_JOINTS,))) > 0
+    return jnp.where(keep, quantiles, flipped)
 
 
 @jax.jit

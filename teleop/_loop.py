@@ -98,9 +98,12 @@ _static = dict(static=True)
 
 def default_filter(n_particles: int = 1000) -> E.ParticleFilterConfig:
     """The streaming filter of the loop: ``estimation.WORKING_POSTURE_FILTER`` locked on the
-    first reading, ``n_particles`` particles (1000 keep a 100 Hz step within a few ms)."""
+    first reading, ``n_particles`` particles (1000 keep a 100 Hz step within a few ms), without
+    its reported-spread floor (``spread=None``): the loop acts on the posterior mean, which the
+    floor leaves unchanged, and the floor costs about 40% of a step. ``TeleopRun.q_std`` is then
+    the cloud's own spread."""
     return dataclasses.replace(E.WORKING_POSTURE_FILTER, n_particles=n_particles,
-                               lock_on=E.LockOn(start=E.WORKING_POSTURE))
+                               lock_on=E.LockOn(start=E.WORKING_POSTURE), spread=None)
 
 
 @jax.tree_util.register_dataclass
