@@ -5,17 +5,20 @@ loop (100 Hz control, suggestions at 10 Hz) runs at least at real time. Printed 
 after compile, in one run: the loop without the ergonomic system (true posture, no suggestion:
 the person, the coupling and the MJX follower alone) as the baseline, then with the streaming
 filter and each suggestion method; then the batched throughput (simulated seconds per wall
-second) of ``teleop.simulate_batch``.
+second) of ``teleop.simulate_batch`` at each batch size of ``--batch`` (the estimate and the
+suggestion in the loop, alpha spread over [0, 1]), beside the single scenario's rate. Compile
+time is printed apart from run time (the first call minus the best later one).
 
-``python benchmarks/bench_teleop_loop.py [--particles N] [--seconds S] [--batch B] [--save]``
-(``--save`` writes results/teleop/bench_teleop_loop.txt). Compiling each program takes one to a
-few minutes on two cores.
+``python benchmarks/bench_teleop_loop.py [--particles N] [--seconds S] [--batch 1,8,32]
+[--batch-method gradient] [--save]`` (``--save`` writes results/teleop/bench_teleop_loop.txt).
+Compiling each program takes one to a few minutes on two cores.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -37,12 +40,23 @@ def _time(fn, *args):
     return time.perf_counter() - t0
 
 
+def _uptime() -> str:
+    try:
+        return subprocess.run(["uptime"], capture_output=True, text=True,
+                              check=False).stdout.strip()
+    except OSError:
+        return f"load average {os.getloadavg()[0]:.2f}"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="bench_teleop_loop")
     ap.add_argument("--particles", type=int, default=1000)
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per run")
-    ap.add_argument("--batch", type=int, default=8)
-    ap.add_argument("--methods", default="none,gradient,cem")
+    ap.add_argument("--batch", default="1,8,32", help="comma-separated batch sizes ('' none)")
+    ap.add_argument("--batch-method", default="gradient", choices=("none", "gradient", "cem"),
+                    help="the loop the batches run")
+    ap.add_argument("--methods", default="none,gradient,cem",
+                    help="comma-separated single-scenario loops ('' none)")
     ap.add_argument("--save", action="store_true")
     args = ap.parse_args(argv)
     jax.config.update("jax_enable_x64", True)
@@ -55,9 +69,10 @@ def main(argv=None) -> int:
     lines = [f"bench_teleop_loop: {args.seconds:g} s simulated per run, 100 Hz control, 10 Hz "
              f"suggestions, MJX follower, {args.particles} particles; "
              f"load average {os.getloadavg()[0]:.1f}; {jax.devices()[0].device_kind}",
+             f"uptime: {_uptime()}",
              f"{'loop':44s} {'compile s':>9s} {'run s':>7s} {'x real time':>11s}"]
-    print(lines[0], flush=True)
-    print(lines[1], flush=True)
+    for line in lines:
+        print(line, flush=True)
     variants = {"none": ("true", T.no_suggestion),
                 "gradient": ("estimate", T.gradient_suggestion()),
                 "cem": ("estimate", T.cem_suggestion())}
@@ -65,7 +80,7 @@ def main(argv=None) -> int:
               "gradient": "estimate + gradient suggestion (SQP/DULA)",
               "cem": "estimate + CEM suggestion (2000 x 10)"}
     rates = {}
-    for name in args.methods.split(","):
+    for name in filter(None, args.methods.split(",")):
         posture, suggest = variants[name]
         cfg = T.LoopConfig(n_plans=n_plans, posture=posture, suggest=suggest,
                            filter=T.default_filter(args.particles))
@@ -77,24 +92,31 @@ def main(argv=None) -> int:
         lines.append(line)
         print(line, flush=True)
 
-    if args.batch > 1:
-        name = "gradient" if "gradient" in rates else next(iter(rates))
+    sizes = [int(b) for b in filter(None, args.batch.split(","))]
+    if sizes:
+        name = args.batch_method
         posture, suggest = variants[name]
         cfg = T.LoopConfig(n_plans=n_plans, posture=posture, suggest=suggest,
                            filter=T.default_filter(args.particles))
-        n = args.batch
-        keys = jax.random.split(jax.random.key(5), n)
-        q0s = jnp.tile(q0, (n, 1))
-        ps = jax.tree.map(lambda x: jnp.stack([jnp.asarray(x)] * n), params)
-        tasks = jax.tree.map(lambda x: jnp.stack([jnp.asarray(x)] * n), task)
-        alphas = jnp.linspace(0.0, 1.0, n)
-        first = _time(T.simulate_batch, keys, q0s, ps, tasks, alphas, follower, cfg)
-        run = _time(T.simulate_batch, keys, q0s, ps, tasks, alphas, follower, cfg)
-        line = (f"batch of {n} ({labels[name]}): compile {first - run:.1f} s, run {run:.2f} s, "
-                f"{n * args.seconds / run:.2f} simulated s per wall s "
-                f"({n * args.seconds / run / rates[name]:.2f}x the single scenario's rate)")
-        lines.append(line)
-        print(line, flush=True)
+        lines.append(f"simulate_batch ({labels[name]}), uptime: {_uptime()}")
+        print(lines[-1], flush=True)
+        for n in sizes:
+            keys = jax.random.split(jax.random.key(5), n)
+            q0s = jnp.tile(q0, (n, 1))
+            ps = jax.tree.map(lambda x, n=n: jnp.stack([jnp.asarray(x)] * n), params)
+            tasks = jax.tree.map(lambda x, n=n: jnp.stack([jnp.asarray(x)] * n), task)
+            alphas = jnp.linspace(0.0, 1.0, n)
+            first = _time(T.simulate_batch, keys, q0s, ps, tasks, alphas, follower, cfg)
+            run = _time(T.simulate_batch, keys, q0s, ps, tasks, alphas, follower, cfg)
+            rate = n * args.seconds / run
+            single = f"{rate / rates[name]:8.2f}" if name in rates else f"{'n/a':>8s}"
+            line = (f"  batch of {n:3d}: compile {first - run:6.1f} s, run {run:7.2f} s, "
+                    f"{rate:7.2f} simulated s per wall s ({single.strip()}x the single "
+                    f"scenario's rate)")
+            lines.append(line)
+            print(line, flush=True)
+    lines.append(f"uptime at the end: {_uptime()}")
+    print(lines[-1], flush=True)
     if args.save:
         out = ROOT / "results" / "teleop" / "bench_teleop_loop.txt"
         out.parent.mkdir(parents=True, exist_ok=True)

@@ -11,9 +11,11 @@ In about a minute on a laptop CPU it goes through the whole toolkit once:
    (``results/demo/estimation.png``);
 4. postural optimisation of a bent, twisted reach that keeps the hand where it is: CEM on exact
    RULA and the gradient-based solver on DULA (``results/demo/optimisation.png``);
-5. one short teleoperation run: the simulated person drives the KUKA LWR-4 (MuJoCo MJX) through
-   the leader to the reach/place goals, without and with accepting CEM's suggestions
-   (alpha 0 and 0.75; ``results/demo/teleoperation.png``).
+5. one short teleoperation run: the simulated person drives the follower through the leader to
+   the reach/place goals, without and with accepting CEM's suggestions (alpha 0 and 0.75;
+   ``results/demo/teleoperation.png``). The follower is the ideal one (the tool where the
+   coupling commands it; the pictures pose the KUKA LWR-4 there), which compiles in a fraction
+   of the MuJoCo MJX robot's time; ``--follower mjx`` runs the MJX robot, as the study does.
 
 A text summary goes to ``results/demo/summary.txt``.
 """
@@ -196,7 +198,7 @@ def _optimisation(out, params, lines):
                  f"(feasible {bool(grad.feasible)})")
 
 
-def _teleoperation(out, params, lines):
+def _teleoperation(out, params, lines, follower_kind="ideal"):
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -205,16 +207,22 @@ def _teleoperation(out, params, lines):
     import teleop as T
 
     task = T.reach_place_task()
-    follower = T.mjx_follower()
-    # The true posture in the loop and a small CEM keep this to one short compile; the study
-    # (experiments.teleop_study) runs the estimate in the loop and both solvers.
+    # The ideal follower (the tool exactly where the coupling commands it) compiles in a
+    # fraction of the MJX robot's time; the study (experiments.teleop_study) runs the KUKA
+    # LWR-4 in MuJoCo MJX, and `--follower mjx` runs it here. The true posture in the loop and
+    # a small CEM keep this to one short compile; the study also runs the estimate in the loop
+    # and both solvers.
+    if follower_kind == "mjx":
+        follower = T.mjx_follower()
+    else:
+        follower = T.ideal_follower(T.FOLLOWER_HOME_POSITION, T.FOLLOWER_HOME_ROTATION)
     cfg = T.LoopConfig(n_plans=60, posture="true", suggest=T.cem_suggestion(256, 4))
     alphas = jnp.array([0.0, 0.75])
     n = len(alphas)
     batch = jax.tree.map(lambda x: jnp.stack([jnp.asarray(x)] * n), (params, task))
-    run = T.simulate_batch(jax.random.split(jax.random.key(4), n),
-                           jnp.tile(jnp.asarray(E.WORKING_POSTURE), (n, 1)), *batch, alphas,
-                           follower, cfg)
+    q0 = jnp.asarray(E.WORKING_POSTURE)
+    run = T.simulate_batch(jax.random.split(jax.random.key(4), n), jnp.tile(q0, (n, 1)), *batch,
+                           alphas, follower, cfg)
     run = jax.tree.map(np.asarray, run)
     plt = _pyplot()
     fig = plt.figure(figsize=(12, 7.0))
@@ -222,9 +230,10 @@ def _teleoperation(out, params, lines):
     done = [T.completion_time(jax.tree.map(lambda x, i=i: x[i], run), task.n_goals)
             for i in range(n)]
     picks = [0, 250, 599]
+    robot = _robot_joints(run, 1, picks, q0, params, follower_kind)
     for k, step in enumerate(picks):
         ax = fig.add_subplot(2, len(picks), k + 1)
-        T.posture_figure(run.q[1][step], params, ax=ax, follower_q=run.robot_q[1][step],
+        T.posture_figure(run.q[1][step], params, ax=ax, follower_q=robot[k],
                          follower_mjcf=T.lwr4_mjcf(T.FOLLOWER_BASE_POSITION,
                                                    T.FOLLOWER_BASE_YAW),
                          camera="overview", width=560, height=420)
@@ -242,12 +251,38 @@ def _teleoperation(out, params, lines):
     fig.savefig(out / "teleoperation.png", dpi=100)
     plt.close(fig)
     lines.append("")
-    lines.append("teleoperation (reach/place, MJX follower, true posture, CEM 256 x 4 at 10 Hz):")
+    what = ("the KUKA LWR-4 in MuJoCo MJX" if follower_kind == "mjx" else
+            "an ideal follower (the tool where commanded; the pictures pose the KUKA LWR-4 "
+            "there by IK; experiments.teleop_study and `--follower mjx` simulate it in MuJoCo "
+            "MJX)")
+    lines.append(f"teleoperation (reach/place, true posture, CEM 256 x 4 at 10 Hz), follower: "
+                 f"{what}:")
     for i in range(n):
         track = 1e3 * np.linalg.norm(run.tool[i] - run.command[i], axis=1).mean()
         lines.append(f"  alpha {float(alphas[i]):g}: {min(run.goal[i].max(), task.n_goals)} of "
                      f"{task.n_goals} goals, completed in {done[i]:.1f} s, mean RULA "
                      f"{rula[i].mean():.2f}, follower tracking {track:.1f} mm")
+
+
+def _robot_joints(run, i, steps, q0, params, follower_kind):
+    """The follower's joints at ``steps`` of run ``i``: simulated (MJX), or for the ideal
+    follower the LWR-4's inverse kinematics (MuJoCo's C library) of the tool's pose, whose
+    rotation is the coupling's 1:1 command from the person's grip."""
+    import numpy as np
+
+    import kinematics as K
+    import teleop as T
+
+    if follower_kind == "mjx":
+        return [run.robot_q[i][s] for s in steps]
+    model = T.make_follower_model()
+    r0 = np.asarray(K.hand_pose(q0, params)[1])
+    out = []
+    for s in steps:
+        r_grip = np.asarray(K.hand_pose(run.q[i][s], params)[1])
+        rotation = r_grip @ r0.T @ np.asarray(T.FOLLOWER_HOME_ROTATION)
+        out.append(T.home_configuration(model, run.tool[i][s], rotation))
+    return out
 
 
 def _pyplot():
@@ -260,6 +295,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("results/demo"), help="output folder")
     ap.add_argument("--particles", type=int, default=1000, help="particle filter size")
+    ap.add_argument("--follower", choices=("ideal", "mjx"), default="ideal",
+                    help="the teleoperation run's follower: ideal (default, compiles fast) or "
+                         "the KUKA LWR-4 in MuJoCo MJX (as the study; a few minutes to compile)")
     args = ap.parse_args(argv)
 
     import matplotlib
@@ -279,7 +317,7 @@ def main(argv=None) -> int:
              ("segment lengths", lambda: _segments(lines)),
              ("estimation", lambda: _estimation(args.out, lines, args.particles)),
              ("optimisation", lambda: _optimisation(args.out, params, lines)),
-             ("teleoperation", lambda: _teleoperation(args.out, params, lines)))
+             ("teleoperation", lambda: _teleoperation(args.out, params, lines, args.follower)))
     for name, step in steps:
         t0 = time.perf_counter()
         print(f"[demo] {name} ...", flush=True)

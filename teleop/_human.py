@@ -39,6 +39,17 @@ every step:
   ``alpha = 1`` it ended 14 degrees from ``q*``; Gauss-Newton ends 0.0 degrees from it and does
   not drift (default person, one reachable goal, 40 re-plans).
 
+Joint limits. The plan is kept feasible: after every step (and for the warm start) each
+velocity is cut so that ``q_t = q_{t-1} + dt qdot_t`` stops at the fixed limits instead of
+passing them, so the postures the solver models are the ones the loop executes (it clips each
+control period). In the Gauss-Newton model a joint on a limit is held there (its column of the
+step's Jacobian masked) only when the step's own cost would fall by pushing it further out,
+the active-set rule of projected Newton methods (Bertsekas, "Projected Newton methods for
+optimization problems with simple constraints", SIAM J. Control Optim. 20(2), 1982); a joint
+the cost pulls back inside moves. Masking every joint on a limit (the clip's derivative, as
+before) held a joint that had reached its limit there for good, and a task that needed it back
+stalled: the two-blocks task's return from its 70 degree turn (``results/teleop_study``).
+
 Everything is one ``lax.scan``: ``mpc_plan`` can be jit-compiled and vmapped over ``alpha``,
 people (the leaves of ``HumanParams``), goals and warm starts.
 
@@ -308,8 +319,9 @@ def _solve_gauss_newton(residual, n_res, q, plan0, vmax, config, params):
     """Levenberg-Marquardt on the stacked residuals, each step projected onto the box.
 
     The Gauss-Newton model is assembled from the per-step Jacobians ``A_t = d r_t / d q_t``
-    (10 directions a step, not 10 H): ``q_t`` is ``q + dt sum_{s <= t} qdot_s`` where no
-    limit clips it (``M_t`` masks the clipped joints), so ``J^T J`` has the blocks
+    (10 directions a step, not 10 H): ``q_t`` is ``q + dt sum_{s <= t} qdot_s`` (the plan
+    is projected so that it stops at the limits; ``M_t`` masks the joints held on a limit by
+    the active-set rule of the module docstring), so ``J^T J`` has the blocks
     ``dt^2 sum_{t >= max(s, s')} M_t A_t^T A_t M_t`` plus the effort's ``w_e I``, and
     ``J^T r`` the rows ``dt sum_{t >= s} M_t A_t^T r_t + w_e qdot_s``.
     """
@@ -324,11 +336,31 @@ def _solve_gauss_newton(residual, n_res, q, plan0, vmax, config, params):
     value_and_jac = jax.vmap(jax.jacfwd(lambda x: (residual(x), residual(x)), has_aux=True))
     suffix = lambda a: jnp.flip(jnp.cumsum(jnp.flip(a, 0), 0), 0)  # noqa: E731
 
+    # A posture within this of a limit is on it (rounding of the projected rollout).
+    on_bound = 64.0 * jnp.finfo(dtype).eps * jnp.maximum(1.0, jnp.max(jnp.abs(hi)))
+
+    def project(plan):
+        """The plan's velocities cut so that the rollout stops at the joint limits instead of
+        passing them: ``q_t = q_{t-1} + dt qdot_t`` stays in the limits, and the loop executes
+        the same postures (module docstring, "Joint limits")."""
+        def one(q_prev, u):
+            u = jnp.clip(u, jnp.maximum(-vmax[0], (lo[0] - q_prev) / dt),
+                         jnp.minimum(vmax[0], (hi[0] - q_prev) / dt))
+            return jnp.clip(q_prev + dt * u, lo[0], hi[0]), u
+
+        return jax.lax.scan(one, q, plan)[1]
+
     def evaluate(plan):
-        raw = q[None] + dt * jnp.cumsum(plan, axis=0)
-        free = ((raw > lo) & (raw < hi)).astype(dtype)
-        jac, r = value_and_jac(jnp.clip(raw, lo, hi))  # (H, n_res, 10), (H, n_res)
-        return jac * free[:, None, :], r, jnp.sum(r**2) + w_e * jnp.sum(plan**2)
+        qs = jnp.clip(q[None] + dt * jnp.cumsum(plan, axis=0), lo, hi)
+        jac, r = value_and_jac(qs)  # (H, n_res, 10), (H, n_res)
+        # The active set (Bertsekas 1982, projected Newton): a joint on a limit whose own cost
+        # would fall by pushing it further out is held there; one the cost pulls back inside
+        # moves. (Masking every joint on a limit, as a clip's derivative does, held a joint
+        # that had reached its limit there for good: the plan could never pull it back.)
+        slope = jnp.einsum("tri,tr->ti", jac, r)  # d (|r_t|^2 / 2) / d q_t
+        held = (((qs >= hi - on_bound) & (slope < 0)) | ((qs <= lo + on_bound) & (slope > 0)))
+        return (jac * (~held).astype(dtype)[:, None, :], r,
+                jnp.sum(r**2) + w_e * jnp.sum(plan**2))
 
     def body(carry, _):
         # One evaluation of the chain an iteration: the trial point's residuals and Jacobian
@@ -348,10 +380,10 @@ def _solve_gauss_newton(residual, n_res, q, plan0, vmax, config, params):
         # Marquardt's scaling: damping proportional to the curvature of each variable.
         lhs = hess + lam * jnp.diag(jnp.diagonal(hess))
         step = -jax.scipy.linalg.solve(lhs, grad, assume_a="pos").reshape(horizon, n_joints)
-        trial = jnp.clip(plan + config.step_size * step, -vmax, vmax)
+        trial = project(plan + config.step_size * step)
         return (plan, jac, r, c, lam, trial), None
 
-    start = jnp.clip(plan0, -vmax, vmax)
+    start = project(plan0)
     # The first iteration evaluates the start and always accepts it (against an infinite
     # cost), which divides the damping by 3: start from three times the setting.
     lam0 = 3.0 * jnp.asarray(config.damping, dtype)

@@ -179,7 +179,8 @@ def simulate(
         q0: the person's posture at the start, (10,) rad.
         params: the person (``HumanParams``; None for the default person).
         task: the follower's goals (:class:`teleop.FollowerTask`), world frame.
-        alpha: acceptance of the suggestion in [0, 1], ().
+        alpha: acceptance of the suggestion in [0, 1], (); a concrete value outside it (or
+            a non-finite ``q0``) raises ``ValueError`` naming it.
         follower: the follower robot (:func:`teleop.mjx_follower`, :func:`teleop.ideal_follower`).
         config: :class:`LoopConfig`; None for the defaults.
         follower_start: where the follower starts, ``follower.start_at(model, position,
@@ -190,6 +191,7 @@ def simulate(
     """
     config = LoopConfig() if config is None else config
     _check_rates(config)
+    _check_start(q0, alpha, batched=False)
     params = K.default_params() if params is None else params
     q0 = jnp.asarray(q0)
     if q0.shape != (K.N_JOINTS,):
@@ -274,6 +276,30 @@ def simulate(
     return TeleopRun(**record)
 
 
+def _concrete(value):
+    """``value`` as a NumPy array when it is concrete (not a tracer), else None."""
+    if isinstance(value, jax.core.Tracer):
+        return None
+    try:
+        return np.asarray(value, np.float64)
+    except (TypeError, ValueError, jax.errors.ConcretizationTypeError):
+        return None
+
+
+def _check_start(q0, alpha, batched: bool) -> None:
+    """A concrete ``q0`` must be finite and a concrete ``alpha`` a number in [0, 1] (a NaN
+    posture would otherwise run silently to NaN everywhere); traced values pass."""
+    name = "simulate_batch" if batched else "simulate"
+    q = _concrete(q0)
+    if q is not None and q.size and not np.all(np.isfinite(q)):
+        bad = np.argwhere(~np.isfinite(q))[0].tolist()
+        raise ValueError(f"{name}: q0 must be finite, got {q[tuple(bad)]} at index {bad}")
+    a = _concrete(alpha)
+    if a is not None and not np.all(np.isfinite(a) & (a >= 0.0) & (a <= 1.0)):
+        raise ValueError(f"{name}: alpha must be a finite number in [0, 1], got "
+                         f"{alpha if a.ndim == 0 else a.tolist()}")
+
+
 def _check_rates(config: LoopConfig) -> None:
     """The plan period must be the MPC's ``replan_steps`` of its own ``dt`` (when concrete)."""
     try:
@@ -319,6 +345,7 @@ def simulate_jit(key, q0, params, task, alpha, follower, config=None,
     arguments; a new ``config`` or ``follower`` structure compiles again)."""
     config = LoopConfig() if config is None else config
     _check_rates(config)
+    _check_start(q0, alpha, batched=False)
     return _simulate_jit(key, q0, params, task, alpha, follower, config, follower_start)
 
 
@@ -331,5 +358,6 @@ def simulate_batch(key, q0, params, task, alpha, follower, config=None,
     n."""
     config = LoopConfig() if config is None else config
     _check_rates(config)
+    _check_start(q0, alpha, batched=True)
     return _simulate_batch(key, q0, params, task, alpha, follower, config, follower_start)
 

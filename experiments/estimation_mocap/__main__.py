@@ -1,4 +1,5 @@
-"""``python -m experiments.estimation_mocap [--data DIR] [--out DIR] [--quick] [--tune]``."""
+"""``python -m experiments.estimation_mocap [--data DIR] [--out DIR] [--quick] [--tune]
+[--overlay-only]``."""
 
 from __future__ import annotations
 
@@ -31,6 +32,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true",
                     help="one development trial (ADL001 DR1), outputs prefixed quick_")
     ap.add_argument("--tune", action="store_true", help="settings grid on ADL001 only")
+    ap.add_argument("--overlay-only", action="store_true",
+                    help="only skeleton_overlay.png, drawn from the development participant "
+                         "(ADL001 DR1 and CR1); no held-out trial is run")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
 
@@ -39,17 +43,26 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         from ..common.report import to_json, write_files
-        from .report import write_outputs
+        from .report import skeleton_figure, write_outputs
         from .run import run_study
         from .settings import DEVELOPMENT, PARTICIPANTS, SETTINGS, TRIALS
         from .tuning import run_tuning
 
         t0 = time.perf_counter()
-        needed = (DEVELOPMENT,) if args.tune or args.quick else tuple(PARTICIPANTS)
+        needed = ((DEVELOPMENT,) if args.tune or args.quick or args.overlay_only
+                  else tuple(PARTICIPANTS))
         data = ue_adl_dir(args.data, needed)
         if args.tune:
             report = run_tuning(data, TRIALS, SETTINGS, seed=args.seed)
             for path in write_files(args.out, {"tuning.json": to_json(report)}):
+                print(f"wrote {path}")
+            return 0
+        if args.overlay_only:
+            # The trials the full run draws for ADL002 and ADL003 (DR1, CR1), of ADL001.
+            results = run_study(data, {DEVELOPMENT: ("DR1", "CR1")}, SETTINGS, seed=args.seed,
+                                development_codes=TRIALS)
+            figure = skeleton_figure(results, list(results["_series"]))
+            for path in write_files(args.out, {"skeleton_overlay.png": figure}):
                 print(f"wrote {path}")
             return 0
         plan = {DEVELOPMENT: ("DR1",)} if args.quick else {p: TRIALS for p in PARTICIPANTS}

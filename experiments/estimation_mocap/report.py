@@ -13,6 +13,7 @@ from kinematics import JOINT_NAMES
 from ..common.plotting import joint_boxplots, png, pyplot
 from ..common.report import describe_per_joint, deviation_rows, to_json, write_files
 from .run import ESTIMATORS, STAT_KEYS
+from .settings import DEVELOPMENT
 
 LABEL = {"particle_filter": "Particle filter", "online_ik": "Online-IK",
          "offline_traj_ik": "Offline-TrajIK"}
@@ -167,8 +168,83 @@ def markdown(results: dict, tuning: dict | None = None) -> str:
     return "\n".join(out) + "\n" + NOTES
 
 
+FRAMES = (0.10, 0.35, 0.60, 0.85)  # the frames drawn, as fractions of the trial
+
+
+def _caption(keys) -> str:
+    pids = sorted({pid for pid, _ in keys})
+    if pids == [DEVELOPMENT]:
+        return (f"; from the development participant {DEVELOPMENT} (the held-out trials are "
+                f"drawn by the study's full run)")
+    return ""
+
+
 def skeleton_figure(results: dict, keys) -> bytes:
-    """Estimated and MoCap skeletons on four frames (10, 35, 60, 85% of the trial) per row (PNG)."""
+    """The MoCap reference and the three estimates on four frames (10, 35, 60, 85% of the
+    trial) of each trial in ``keys`` (PNG).
+
+    Rendered from the MuJoCo teleoperation scene (``teleop.render_posture``: the person in the
+    chair at the table, each body part coloured by its RULA step score): one row per posture
+    source, one column per frame, a block of rows per trial. Where MuJoCo cannot render (no
+    OpenGL context), the 3-D stick-figure overlay instead (``_stick_figure``).
+    """
+    import teleop as T
+
+    caption = _caption(keys)
+    plt = pyplot()
+    sources = ("reference", *ESTIMATORS)
+    size = dict(width=300, height=250, camera="three_quarter")
+    try:
+        images = {}
+        for key in keys:
+            ser = results["_series"][key]
+            n = ser["reference"].shape[0]
+            for i, frac in enumerate(FRAMES):
+                k = int(round(frac * (n - 1)))
+                for name in sources:
+                    q = np.asarray(ser[name][k], np.float64)
+                    images[key, i, name] = (k, T.render_posture(q, ser["params"], **size))
+    except T.RenderUnavailable as err:
+        import sys
+
+        print(f"skeleton_figure: {err}; drawing stick figures instead", file=sys.stderr)
+        return _stick_figure(results, keys, caption)
+    import dula_jax
+
+    rows = len(keys) * len(sources)
+    fig, axes = plt.subplots(rows, len(FRAMES), figsize=(3.2 * len(FRAMES), 2.75 * rows),
+                             squeeze=False)
+    for b, key in enumerate(keys):
+        ser = results["_series"][key]
+        pid, code = key
+        for r, name in enumerate(sources):
+            ax_row = axes[b * len(sources) + r]
+            rula = np.asarray(dula_jax.score_joints(np.asarray(ser[name], np.float64),
+                                                    ser["params"]).grand)
+            for i in range(len(FRAMES)):
+                k, image = images[key, i, name]
+                ax = ax_row[i]
+                ax.imshow(image)
+                ax.set_xticks([])
+                ax.set_yticks([])
+                for spine in ax.spines.values():
+                    spine.set_edgecolor(COLOR[name])
+                    spine.set_linewidth(2.5)
+                label = "MoCap reference" if name == "reference" else LABEL[name]
+                ax.set_title(f"{label}, t = {k * 0.04:.2f} s, RULA {int(rula[k])}", fontsize=8)
+                if i == 0:
+                    ax.set_ylabel(f"{pid} {code}\n{TASK[code[0]]}, {_arm(code)} arm"
+                                  f"{' (mirrored)' if code[1] == 'L' else ''}", fontsize=8)
+    fig.suptitle("MoCap reference and estimates, rendered in the teleoperation scene; body "
+                 "parts coloured by RULA step score (green best, red worst)" + caption,
+                 fontsize=10)
+    fig.tight_layout()
+    return png(fig, dpi=70)
+
+
+def _stick_figure(results: dict, keys, caption: str) -> bytes:
+    """The stick-figure overlay: estimated and MoCap skeletons drawn as 3-D lines on four frames
+    per trial (the fallback of ``skeleton_figure`` where MuJoCo cannot render)."""
     from kinematics import plot_posture
 
     plt = pyplot()
@@ -197,7 +273,7 @@ def skeleton_figure(results: dict, keys) -> bytes:
                          fontsize=9)
             if row == 0 and i == 0:
                 ax.legend(loc="upper left", fontsize=7)
-    fig.suptitle("Estimated vs MoCap skeleton (grey: MoCap reference)")
+    fig.suptitle(f"Estimated vs MoCap skeleton (grey: MoCap reference){caption}")
     fig.tight_layout()
     return png(fig, dpi=65)
 
