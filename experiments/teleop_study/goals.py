@@ -10,7 +10,8 @@ Every (task, person, alpha, key) of one (method, posture) is one batch of
 for a run that did not finish, where it stalled: the goal it was on, the tool's position and
 rotation error to it over the last second, the person's joints at (within 0.1 degree of) a
 fixed limit, the shoulder ceiling's margin, how far the true grip is outside the leader's
-workspace (the handle is clamped there), and the follower's tracking error. ``--out`` writes
+workspace (the handle is clamped there), the follower's tracking error, how far the belief is
+from the true posture and the suggestion from the posture. ``--out`` writes
 the rows as JSON.
 """
 
@@ -57,6 +58,10 @@ def _diagnose(run, n_goals, params, leader, dt=0.01, window_s=1.0):
         tracking_mm=float(1e3 * np.median(np.linalg.norm(
             np.asarray(run.tool)[tail] - np.asarray(run.command)[tail], axis=1))),
         joint_speed_deg_s=float(np.degrees(np.max(np.abs(np.diff(q, axis=0)) / dt))),
+        belief_error_deg=float(np.degrees(np.max(np.median(
+            np.abs(np.asarray(run.q_belief)[tail] - q), axis=0)))),
+        suggestion_distance_deg=float(np.degrees(np.median(np.linalg.norm(
+            np.asarray(run.q_star)[tail] - q, axis=1)))),
     )
 
 
@@ -161,7 +166,8 @@ def main(argv=None) -> int:
                      f"{row['shoulder_margin_deg']:.1f} deg, grip outside workspace "
                      f"{row['grip_outside_workspace_mm']:.1f} mm, tracking "
                      f"{row['tracking_mm']:.1f} mm, joint speed {row['joint_speed_deg_s']:.1f} "
-                     f"deg/s")
+                     f"deg/s, belief off by up to {row['belief_error_deg']:.1f} deg (worst "
+                     f"joint's median), suggestion {row['suggestion_distance_deg']:.1f} deg away")
         print(text)
     n_done = sum(r["completed"] for r in rows)
     print(f"[goals] {n_done} of {len(rows)} runs reached every goal; "
