@@ -235,10 +235,10 @@ def skeleton_figure(results: dict, keys) -> bytes:
                 if i == 0:
                     ax.set_ylabel(f"{pid} {code}\n{TASK[code[0]]}, {_arm(code)} arm"
                                   f"{' (mirrored)' if code[1] == 'L' else ''}", fontsize=8)
-    fig.suptitle("MoCap reference and estimates, rendered in the teleoperation scene; body "
-                 "parts coloured by RULA step score (green best, red worst)" + caption,
+    fig.suptitle("MoCap reference and estimates in the teleoperation scene, body parts coloured "
+                 "by RULA step score (green best, red worst)" + caption.replace("; ", "\n"),
                  fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.5 / rows))
     return png(fig, dpi=70)
 
 
