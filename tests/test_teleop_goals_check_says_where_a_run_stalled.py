@@ -22,7 +22,10 @@ def _run(q):
         q_star=qs, suggestion_feasible=np.ones(N, bool), grip=np.zeros((N, 3)),
         tool=tool, command=tool - [0.002, 0.0, 0.0], goal=np.full(N, 3, np.int32),
         goal_position_error=np.full(N, 0.02), goal_rotation_error=np.full(N, np.radians(12.0)),
-        robot_q=np.zeros((N, 7)))
+        robot_q=np.zeros((N, 7)), command_rotation=np.tile(np.eye(3), (N, 1, 1)),
+        engaged=np.ones(N, bool), n_pauses=np.zeros(N, np.int32),
+        q_resume=np.full((N, 10), np.nan), scale=np.ones((N, 3)),
+        n_corrections=np.zeros(N, np.int32))
 
 
 def test_a_stalled_run_is_described():
