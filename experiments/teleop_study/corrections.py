@@ -34,7 +34,7 @@ from ..common.plotting import png, pyplot
 from ..common.report import to_json, write_files
 from ..estimation_study.synthetic_motion import make_participants
 from .report import _clean
-from .run import TASKS, make_follower, make_tasks, start_grip, start_posture
+from .run import TASKS, batch_inputs, make_follower, make_tasks
 
 # name: (alpha, max_pauses, max_corrections, the pause's RULA threshold)
 CORRECTIONS = {
@@ -105,17 +105,7 @@ def run_corrections(cfg: CorrectionsConfig, on_correction=None) -> tuple[list[di
     grid = [(i, k) for i in range(len(cfg.tasks)) for k in range(len(people))]
     it = np.array([i for i, _ in grid])
     kp = np.array([k for _, k in grid])
-    params = jax.tree.map(lambda *xs: jnp.stack(xs), *[p.params for p in people])
-    params_b = jax.tree.map(lambda x: x[kp], params)
-    task_b = jax.tree.map(lambda x: jnp.asarray(x)[it], tasks)
-    q0 = jnp.stack([start_posture(jnp.asarray(people[k].q_pref), people[k].params,
-                                  jnp.asarray(start_grip(tasks.positions[i], counts[i],
-                                                         starts[i])))
-                    for i, k in grid])
-    f_start = [follower.start_at(follower.model, starts[i], T.FOLLOWER_HOME_ROTATION)
-               for i in range(len(cfg.tasks))]
-    f_start = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *f_start)
-    f_start = jax.tree.map(lambda x: x[it], f_start)
+    params_b, task_b, q0, f_start = batch_inputs(people, tasks, counts, starts, follower, it, kp)
     # The same key for a (task, person) under every correction: the same sensing noise and
     # suggestion samples, so the corrections differ only by what they do.
     keys = jnp.stack([jax.random.fold_in(jax.random.key(cfg.seed), i * 100 + k)

@@ -76,10 +76,9 @@ def check_goals(tasks, alphas, postures, method, n_keys, follower_kind, n_plans,
     from ..estimation_study.synthetic_motion import make_participants
     from .run import (
         StudyConfig,
+        batch_inputs,
         make_follower,
         make_tasks,
-        start_grip,
-        start_posture,
         suggestion_for,
     )
 
@@ -91,17 +90,8 @@ def check_goals(tasks, alphas, postures, method, n_keys, follower_kind, n_plans,
     grid = [(i, j, k, r) for i in range(len(tasks)) for j in range(len(alphas))
             for k in range(n_people) for r in range(n_keys)]
     it, ja, kp, _ = (np.array(c) for c in zip(*grid, strict=True))
-    params = jax.tree.map(lambda *xs: jnp.stack(xs), *[p.params for p in people])
-    params_b = jax.tree.map(lambda x: x[kp], params)
-    task_b = jax.tree.map(lambda x: jnp.asarray(x)[it], stacked)
-    q0 = jnp.stack([start_posture(jnp.asarray(people[k].q_pref), people[k].params,
-                                  jnp.asarray(start_grip(stacked.positions[i], counts[i],
-                                                         starts[i])))
-                    for i, _, k, _ in grid])
-    f_start = [follower.start_at(follower.model, starts[i], T.FOLLOWER_HOME_ROTATION)
-               for i in range(len(tasks))]
-    f_start = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *f_start)
-    f_start = jax.tree.map(lambda x: x[it], f_start)
+    params_b, task_b, q0, f_start = batch_inputs(people, stacked, counts, starts, follower,
+                                                 it, kp)
     alpha = jnp.asarray(np.asarray(alphas, float)[ja])
     # Keys unlike the study's (which splits key(seed) over its own grid): fold the repeat in.
     keys = jnp.stack([jax.random.fold_in(jax.random.key(seed + 1000 * r), n)

@@ -129,6 +129,28 @@ def suggestion_for(method: str, cfg: StudyConfig):
     raise ValueError(f"unknown suggestion method {method!r} (cem or gradient)")
 
 
+def batch_inputs(people, tasks, counts, starts, follower, it, kp):
+    """The per-run inputs of a batch whose run ``n`` is task ``it[n]`` by person ``kp[n]``:
+    the people's ``HumanParams`` and the tasks stacked per run, the start postures and the
+    follower's start joints, ``(params, task, q0, follower_start)``.
+
+    Each person starts with the hand where the task's path fits the leader's workspace, in the
+    posture nearest their own preferred one; the follower starts at rest at each task's start
+    pose (its joints solved once per task)."""
+    params = jax.tree.map(lambda *xs: jnp.stack(xs), *[p.params for p in people])
+    params_b = jax.tree.map(lambda x: x[kp], params)
+    task_b = jax.tree.map(lambda x: jnp.asarray(x)[it], tasks)
+    q0 = jnp.stack([start_posture(jnp.asarray(people[k].q_pref), people[k].params,
+                                  jnp.asarray(start_grip(tasks.positions[i], counts[i],
+                                                         starts[i])))
+                    for i, k in zip(it, kp, strict=True)])
+    f_start = [follower.start_at(follower.model, starts[i], T.FOLLOWER_HOME_ROTATION)
+               for i in range(len(counts))]
+    f_start = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *f_start)
+    f_start = jax.tree.map(lambda x: x[it], f_start)
+    return params_b, task_b, q0, f_start
+
+
 def make_follower(cfg: StudyConfig):
     if cfg.follower == "mjx":
         return T.mjx_follower()
@@ -147,20 +169,7 @@ def run_condition(cfg: StudyConfig, method: str, posture: str, follower, progres
     n_t, n_a, n_p = len(cfg.tasks), len(cfg.alphas), len(people)
     grid = [(i, j, k) for i in range(n_t) for j in range(n_a) for k in range(n_p)]
     it, ja, kp = (np.array(c) for c in zip(*grid, strict=True))
-    params = jax.tree.map(lambda *xs: jnp.stack(xs), *[p.params for p in people])
-    task_b = jax.tree.map(lambda x: jnp.asarray(x)[it], tasks)
-    params_b = jax.tree.map(lambda x: x[kp], params)
-    # Each person starts with the hand where the task's path fits the leader's workspace,
-    # in the posture nearest their own preferred one.
-    q0 = jnp.stack([start_posture(jnp.asarray(people[k].q_pref), people[k].params,
-                                  jnp.asarray(start_grip(tasks.positions[i], counts[i],
-                                                         starts[i])))
-                    for i, _, k in grid])
-    # The follower starts at rest at each task's start pose (its joints, solved once per task).
-    f_start = [follower.start_at(follower.model, starts[i], T.FOLLOWER_HOME_ROTATION)
-               for i in range(n_t)]
-    f_start = jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *f_start)
-    f_start = jax.tree.map(lambda x: x[it], f_start)
+    params_b, task_b, q0, f_start = batch_inputs(people, tasks, counts, starts, follower, it, kp)
     alpha = jnp.asarray(np.asarray(cfg.alphas)[ja])
     keys = jax.random.split(jax.random.key(cfg.seed), len(grid))
 
