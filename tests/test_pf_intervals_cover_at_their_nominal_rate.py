@@ -28,7 +28,7 @@ from tests.test_pf_matches_kalman import (
     _transition,
 )
 
-N_RUNS, N_STEPS, N_PARTICLES = 400, 24, 2000
+N_RUNS, N_STEPS, N_PARTICLES = 400, 24, 1000
 CHECK_STEPS = (3, 11, 23)  # steps pooled over the runs (8 steps apart: nearly independent)
 
 
@@ -82,7 +82,7 @@ def test_intervals_cover_the_truth_at_their_nominal_rates(rng):
            "1sd": float(np.mean(cal.sd_coverage(truth, mean, std, 1.0)))}
     for name, p in nominal.items():
         # Binomial sampling error over n pairs (4 sd), plus 0.015 for the filter's own
-        # Monte Carlo error (2,000 particles) and the correlation of a run's steps.
+        # Monte Carlo error (1,000 particles) and the correlation of a run's steps.
         tol = 4.0 * np.sqrt(p * (1.0 - p) / n) + 0.015
         assert abs(got[name] - p) < tol, (name, got[name], p, tol)
     # The same intervals shrunk to half their width cover clearly less: the check can fail.

@@ -19,6 +19,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m experiments.estimation_study")
     ap.add_argument("--quick", action="store_true", help="2 participants x 2 tasks, 500 particles")
     ap.add_argument("--particles", type=int, default=2000)
+    ap.add_argument("--steps", type=int, default=None,
+                    help="keep only the first STEPS samples of each trial (a smoke run; "
+                         "default: the whole 10 s at 100 Hz)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--prior", choices=sorted(PRIORS), default="neutral",
@@ -61,7 +64,8 @@ def main(argv=None) -> int:
         print(f"best (lowest median + upper quartile): {best}; wrote {args.out / 'tuning.md'}")
         return 0
     run = run_study(seed=args.seed, quick=args.quick, n_particles=args.particles,
-                    prior=args.prior, accel_std=args.accel_std, spread_scale=args.spread_scale)
+                    prior=args.prior, accel_std=args.accel_std, spread_scale=args.spread_scale,
+                    n_steps=args.steps)
     write_outputs(run, args.out)
     print(markdown(run.results).split("\n## Trials")[0])
     return 0

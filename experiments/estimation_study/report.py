@@ -43,7 +43,8 @@ def markdown(res: dict) -> str:
              f"{st['participants']} participants x {len(st['tasks'])} tasks (seed {st['seed']}"
              + (f", preferred-posture spread x {st['spread_scale']}"
                 if st.get("spread_scale", 1.0) != 1.0 else "")
-             + f"), 100 Hz, {st['n_particles']} particles, {st['seconds']:.0f} s.", "",
+             + f"), {st.get('n_steps', 1000) / 100:g} s per trial at 100 Hz, "
+             f"{st['n_particles']} particles, {st['seconds']:.0f} s.", "",
              f"- **PF**: the paper's filter, constant velocity, acceleration noise "
              f"{st['accel_std']} rad/s^2, prior around the {st['prior']} posture.",
              f"- **PF + rest posture**: the same filter with a restoring force toward a generic "

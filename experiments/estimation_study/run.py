@@ -46,6 +46,7 @@ from .plots import deviation_boxplot, max_rula_plot  # noqa: E402
 from .report import LABELS, REFERENCES, STAT_KEYS, markdown  # noqa: E402
 from .rest_model import learned_rest_posture, rest_scale  # noqa: E402
 from .synthetic_motion import (  # noqa: E402
+    N_STEPS,
     POPULATION_POSTURE,
     TASKS,
     add_sensor_noise,
@@ -117,13 +118,16 @@ def _rest_record(config: ParticleFilterConfig) -> dict:
 
 def run_study(seed: int = 0, quick: bool = False, n_particles: int = 2000,
               prior: str = "neutral", accel_std: float = 0.5,
-              spread_scale: float = 1.0) -> StudyRun:
+              spread_scale: float = 1.0, n_steps: int | None = None) -> StudyRun:
     """The study on the participants of ``seed`` (``quick``: 2 of them x 2 tasks, 500 particles).
 
     ``prior`` names the paper filter's prior posture and Online-IK's first start (``PRIORS``);
     ``accel_std`` is the paper filter's acceleration noise (rad/s^2); ``spread_scale`` scales
-    the participants' preferred-posture spread (``synthetic_motion.make_participants``).
+    the participants' preferred-posture spread (``synthetic_motion.make_participants``);
+    ``n_steps`` keeps only each trial's first samples (a smoke run; ``None``: all of them).
     """
+    if n_steps is not None and not (isinstance(n_steps, int) and 2 <= n_steps <= N_STEPS):
+        raise ValueError(f"n_steps must be a whole number in [2, {N_STEPS}], got {n_steps!r}")
     participants = make_participants(seed, spread_scale=spread_scale)
     tasks = TASKS
     if quick:
@@ -142,6 +146,8 @@ def run_study(seed: int = 0, quick: bool = False, n_particles: int = 2000,
     t0 = time.perf_counter()
     for i, (person, task) in enumerate(tqdm(trials, desc="trials")):
         q, _, obs = simulate_trial(person, task, seed=1000 * seed + i)
+        if n_steps is not None:
+            q, obs = q[:n_steps], jax.tree.map(lambda a: a[:n_steps], obs)
         obs = add_sensor_noise(obs, np.random.default_rng(i))
         est = run_methods(jax.random.fold_in(key, i), obs, person.params, configs)
         true_rula = np.asarray(_rula_frames(jnp.asarray(q)))
@@ -180,6 +186,7 @@ def run_study(seed: int = 0, quick: bool = False, n_particles: int = 2000,
     null_space = {tag: _stats_block(np.concatenate(v)) for tag, v in floors.items()}
     results = {"settings": {"participants": len(participants), "tasks": list(tasks),
                             "n_particles": n_particles, "rate_hz": 100.0, "seed": seed,
+                            "n_steps": N_STEPS if n_steps is None else n_steps,
                             "quick": quick, "seconds": elapsed, "prior": prior,
                             "accel_std": accel_std,
                             "rest_model": _rest_record(rest_filter),
