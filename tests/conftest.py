@@ -18,6 +18,17 @@ import pytest  # noqa: E402
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
 
+# The libraries the packages use, imported before any of the packages: while a module that the
+# jaxtyping import hook instruments runs, the hook points the bytecode cache elsewhere, so a
+# library first imported from inside one is compiled from source (about 1,200 modules and 7
+# CPU-s in each pytest process). Imported here, they load from their installed bytecode. Not
+# MuJoCo: ``teleop`` chooses its OpenGL back end before MuJoCo is first imported.
+import flax.nnx  # noqa: E402, F401
+import matplotlib.pyplot  # noqa: E402, F401
+import optax  # noqa: E402, F401
+import scipy.optimize  # noqa: E402, F401
+import scipy.signal  # noqa: E402, F401
+
 # Compiled programs persist between runs in the user's cache, outside the checkout (a fresh
 # clone reuses them): most of the suite's time is XLA compiling the same filters, solvers and
 # scorers again. Every program is kept, however short its compile: the suite's many small
