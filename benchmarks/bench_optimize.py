@@ -5,7 +5,10 @@ RULA is 4 or more; the grip pose each reaches is its target (1 cm / 0.1 rad scal
 Every method starts from that posture. Per method: mean exact RULA before and after, the share
 of problems it lowered / raised, the share whose result is feasible (pose within epsilon, to
 the solver's 1e-6 relative rounding, and valid), the share that reaches the near-exhaustive
-reference's score (a much larger CEM with restarts, on the first ``--n-ref`` problems), and
+reference's score (a much larger CEM with restarts, on the first ``--n-ref`` problems; computed
+once and cached in ``--reference-dir`` as ``reference_KEY.json``, KEY a hash of the problem set
+and the reference's settings, so later runs read it; ``--reference-only`` computes it alone, as
+a background job), and
 milliseconds per problem: single (one problem per call, the median of ``--n-single`` calls)
 and amortised (all problems in one ``vmap``). Times are after compile, float32.
 
@@ -13,6 +16,8 @@ Methods run on a subset are marked with their problem count (CEM and the old AL-
 ``--n-subset``, SciPy SLSQP, a Python loop, on ``--n-slsqp``): their means are over that
 subset, and the ``# on the first ...`` lines give every method's mean on the same subset.
 Progress, with compile and run timed apart per method, goes to stderr.
+``--baseline CHECKOUT`` adds the SQP of another source checkout's ``optimize`` (e.g. the main
+branch before a change) as a row measured in the same run.
 Run: ``.venv/bin/python benchmarks/bench_optimize.py [--n 1000] [--out FILE]``; ``--n 64`` is
 a quick run.
 """
@@ -20,7 +25,9 @@ a quick run.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import io
+import json
 import os
 import platform
 import sys
@@ -30,9 +37,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import dula_jax as D
-import kinematics as K
-import optimize as O
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+import dula_jax as D  # noqa: E402
+import kinematics as K  # noqa: E402
+import optimize as O  # noqa: E402
+from experiments.common.cache import use_compilation_cache  # noqa: E402
 
 
 def problems(n: int, params, seed: int = 0):
@@ -116,21 +126,97 @@ def slsqp_solve(q0, params, target, risk, maxiter: int = 100):
     return np.asarray(res.x, np.float32)
 
 
+# Near-exhaustive reference: 4 restarts of a 2x larger CEM, 40 iterations, two of them from a
+# wider initial spread; the best feasible result of the restarts per problem.
+REF_CONFIG = dict(n_samples=20_000, n_elite=1000, n_iters=40, init_stds=(0.25, 0.25, 0.5, 0.5),
+                  seeds=(100, 101, 102, 103))
+
+
+def reference_key(qs) -> str:
+    """The cache key of a problem set: SHA-256 of the start postures' float32 bytes (the
+    targets are their grip poses) and of the reference's settings, 16 hex digits."""
+    h = hashlib.sha256(np.ascontiguousarray(np.asarray(qs, np.float32)).tobytes())
+    h.update(json.dumps(REF_CONFIG, sort_keys=True).encode())
+    return h.hexdigest()[:16]
+
+
+def reference(qs, targets, params, cache_dir: str):
+    """The reference's exact RULA per problem, (n,): read from ``cache_dir/reference_KEY.json``
+    when there, else computed restart by restart (each restart written to the file as it
+    finishes, so an interrupted run resumes) and cached."""
+    from dula_jax.files import write_atomic
+
+    n = int(qs.shape[0])
+    if n == 0:
+        return np.zeros(0)
+    path = os.path.join(cache_dir, f"reference_{reference_key(qs)}.json")
+    done = {}
+    if os.path.exists(path):
+        with open(path) as f:
+            cached = json.load(f)
+        done = {int(r): np.asarray(v) for r, v in cached["restarts"].items()}
+    cfg = O.CEMConfig(n_samples=REF_CONFIG["n_samples"], n_elite=REF_CONFIG["n_elite"],
+                      n_iters=REF_CONFIG["n_iters"])
+    one = lambda k, q, t, s: O.optimize_posture_cem(  # noqa: E731
+        k, q, params, t, cem_config=cfg, init_std=s).rula
+    run = jax.jit(lambda ks, q, t, s: jax.lax.map(lambda x: one(*x, s), (ks, q, t),
+                                                  batch_size=2))
+    for r, (std, seed) in enumerate(zip(REF_CONFIG["init_stds"], REF_CONFIG["seeds"],
+                                        strict=True)):
+        if r in done:
+            continue
+        ks = jax.random.split(jax.random.key(seed), n)
+        done[r] = np.asarray(run(ks, qs, targets, std))
+        os.makedirs(cache_dir, exist_ok=True)
+        write_atomic(path, json.dumps(dict(
+            config=REF_CONFIG, n_problems=n, key=reference_key(qs),
+            restarts={str(k): v.tolist() for k, v in sorted(done.items())},
+            reference=(np.min(np.stack(list(done.values())), axis=0).tolist()
+                       if len(done) == len(REF_CONFIG["seeds"]) else None)), indent=1))
+        _log(f"  reference restart {r} done ({path})")
+    return np.min(np.stack([done[r] for r in sorted(done)]), axis=0)
+
+
+def _load_baseline(checkout: str):
+    """The ``optimize`` package of another source checkout, imported as ``optimize_baseline``
+    (its own modules; ``kinematics`` and ``dula_jax`` from this one)."""
+    import importlib.util
+
+    folder = os.path.join(os.path.abspath(checkout), "optimize")
+    spec = importlib.util.spec_from_file_location(
+        "optimize_baseline", os.path.join(folder, "__init__.py"),
+        submodule_search_locations=[folder])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["optimize_baseline"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
 _ERR = _DERR = None
+_REF_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "results",
+                        "optimize")
 
 
 def main(argv=None) -> None:
     global _ERR, _DERR
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1000, help="problems (default 1000)")
-    ap.add_argument("--n-ref", type=int, default=24, help="problems given the reference")
+    ap.add_argument("--n-ref", type=int, default=200, help="problems given the reference")
     ap.add_argument("--n-subset", type=int, default=100,
                     help="problems for CEM, SLSQP and AL")
     ap.add_argument("--n-single", type=int, default=20, help="calls timed one at a time")
     ap.add_argument("--out", default=None, help="also write the table to this file")
     ap.add_argument("--methods", default="", help="comma-separated name fragments to run")
     ap.add_argument("--n-slsqp", type=int, default=20, help="problems for SciPy SLSQP (0: skip)")
+    ap.add_argument("--baseline", default=None,
+                    help="a source checkout whose optimize package runs as one more row "
+                         "(its SQP 40>10>1 x 20), e.g. the main branch's")
+    ap.add_argument("--reference-dir", default=_REF_DIR,
+                    help="where the reference is cached, keyed by the problem set")
+    ap.add_argument("--reference-only", action="store_true",
+                    help="compute (or read) the reference on the first --n-ref problems, exit")
     args = ap.parse_args(argv)
+    use_compilation_cache()
     n, n_ref, n_sub = args.n, min(args.n_ref, args.n), min(args.n_subset, args.n)
     load0 = os.getloadavg()
     t_start = time.perf_counter()
@@ -138,6 +224,10 @@ def main(argv=None) -> None:
     task, rcfg = D.TaskParams(), D.RulaConfig()
     qs, targets = problems(n, params)
     _log(f"{n} problems drawn")
+    if args.reference_only:
+        ref = reference(qs[:n_ref], _row(targets, slice(0, n_ref)), params, args.reference_dir)
+        _log(f"reference of {n_ref} problems: mean RULA {ref.mean():.3f}")
+        return
     rula = jax.jit(jax.vmap(lambda q: D.score_joints(q, params).grand))
     feas = jax.jit(jax.vmap(lambda q, t: O.is_feasible(q, params, t, 1e-6)))
     before = np.asarray(rula(qs))
@@ -153,10 +243,10 @@ def main(argv=None) -> None:
                                                      init_std=init_std).q
         return one
 
-    def sqp(risk, score_fn=exact, n_iters=20):
-        cfg = O.GradientConfig(n_iters=n_iters)
-        return lambda k, q, t: O.optimize_posture_gradient(q, params, t, risk, cfg,  # noqa: E731
-                                                           score_fn=score_fn).q
+    def sqp(risk, score_fn=exact, n_iters=20, module=O):
+        cfg = module.GradientConfig(n_iters=n_iters)
+        return lambda k, q, t: module.optimize_posture_gradient(  # noqa: E731
+            q, params, t, risk, cfg, score_fn=score_fn).q
 
     def al(risk):
         return lambda k, q, t: O.optimize_posture_al(q, params, t, risk).q  # noqa: E731
@@ -167,7 +257,13 @@ def main(argv=None) -> None:
     # question: the default, DULA without continuation / certification, the two quadratics.
     methods["CEM on RULA, N=10000 x 30 (paper)"] = (cem(10_000), n_sub)
     methods["CEM on RULA, N=2000 x 30"] = (cem(2000), n_sub)
-    methods["SQP on DULA 40>10>1, certified (default)"] = (sqp(continuation), n)
+    methods["SQP on DULA 40>10>1, certified (default)"] = (
+        sqp(continuation, n_iters=O.DULA_CONTINUATION_ITERS), n)
+    methods["SQP on DULA 40>10>1 x 20, certified"] = (sqp(continuation), n)
+    if args.baseline:
+        base = _load_baseline(args.baseline)
+        methods["baseline checkout: SQP 40>10>1 x 20"] = (
+            sqp(continuation, n_iters=20, module=base), n)
     methods["SQP on DULA tau 1, not certified"] = (sqp(dula[1.0], None, 60), n)
     methods["SQP on Rahal 2020 quadratic RULA"] = (sqp(O.rahal_rula_quadratic, None, 60), n)
     methods["SQP on Busch 2018 quadratic REBA"] = (sqp(O.busch_reba_quadratic, None, 60), n)
@@ -206,24 +302,11 @@ def main(argv=None) -> None:
         results["SciPy SLSQP on DULA tau 1 (paper's method)"] = (q_sl, n_sl, sec, sec)
         _log(f"  done SLSQP: {sec * n_sl:.1f} s")
 
-    # Near-exhaustive reference: 4 restarts of a 2x larger CEM, 40 iterations, two of them
-    # from a wider initial spread; the best feasible result of the restarts per problem.
-    ref_cfg = O.CEMConfig(n_samples=20_000, n_elite=1000, n_iters=40)
-    ref_one = lambda k, q, t, s: O.optimize_posture_cem(  # noqa: E731
-        k, q, params, t, cem_config=ref_cfg, init_std=s).rula
-    ref_map = jax.jit(lambda ks, q, t, s: jax.lax.map(
-        lambda x: ref_one(*x, s), (ks, q, t), batch_size=2))
-    _log(f"start reference ({n_ref} problems)")
+    _log(f"reference ({n_ref} problems)")
     t0 = time.perf_counter()
-    ref = []
-    for r, std in enumerate((0.25, 0.25, 0.5, 0.5)):
-        ks = jax.random.split(jax.random.key(100 + r), n_ref)
-        ref.append(np.asarray(ref_map(ks, qs[:n_ref], _row(targets, slice(0, n_ref)), std)))
-        _log(f"  reference restart {r} done")
-    ref = np.min(np.stack(ref), axis=0) if n_ref else np.zeros(0)
+    ref = reference(qs[:n_ref], _row(targets, slice(0, n_ref)), params, args.reference_dir)
     ref_sec = time.perf_counter() - t0
     _log(f"done reference: {ref_sec:.0f} s")
-
     buf = io.StringIO()
     load1 = os.getloadavg()
     print(f"# posture optimisation, {n} problems with exact RULA >= 4, float32, after compile; "

@@ -7,7 +7,13 @@ and ``params`` a ``kinematics.HumanParams`` or None for the default person.
 
 from ._al import ALConfig, ALResult, optimize_posture_al
 from ._cem import CEMConfig, CEMState, cem_init, cem_minimize, cem_update
-from ._gradient import GradientConfig, GradientResult, optimize_posture_gradient
+from ._gradient import (
+    DULA_CONTINUATION,
+    DULA_CONTINUATION_ITERS,
+    GradientConfig,
+    GradientResult,
+    optimize_posture_gradient,
+)
 from ._initial import (
     InitialPostureConfig,
     InitialPostureResult,
@@ -36,6 +42,8 @@ from ._replay import Replay, ReplayConfig, chain_twists, replay
 from ._surrogates import busch_reba_quadratic, rahal_rula_quadratic
 
 __all__ = [
+    "DULA_CONTINUATION",
+    "DULA_CONTINUATION_ITERS",
     "ALConfig",
     "ALResult",
     "CEMConfig",

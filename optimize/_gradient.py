@@ -21,7 +21,9 @@ along the pose manifold) and projected onto the joint box. The trial point is ac
 augmented-Lagrangian merit ``f + sum_i psi(c_i; mu_i, rho)`` (N&W Eq. 17.65, with the QP's
 multipliers ``mu``) decreases; ``delta`` doubles (up to ``max_step``) on acceptance and shrinks
 fourfold on rejection. One value-and-gradient of the risk per iteration, no line search; the
-constraints (kinematics only) are linearised twice.
+constraints (kinematics only) are linearised twice, the pose constraint in closed form from the
+grip's geometric Jacobian (``kinematics.hand_jacobian``: ``dR/dq_j = [w_j]x R``), one pass of
+the chain instead of ten forward-mode tangents.
 
 ``smoothmax`` is ``logsumexp(kappa x) / kappa >= max x``, so ``c_vel <= 0`` implies the exact
 velocity term; the posture-dependent shoulder limit enters through the smooth
@@ -34,9 +36,15 @@ feasible iterate of lowest score (the earliest among equals). With ``score_fn=No
 the last risk function. So the result is never worse by ``score_fn`` than a feasible start.
 
 Continuation. ``risk_fn`` may be a sequence of risk functions, e.g. DULA widened 40x, then 10x,
-then the trained DULA; each stage runs ``n_iters`` iterations warm-started from the last iterate
-of the previous one (the BFGS model and trust region restart). Every count is static, so the
-solve is one ``lax.scan`` per stage and a batch of problems is one ``vmap``.
+then the trained DULA; each stage runs its ``n_iters`` iterations (one count for every stage, or
+one per stage) warm-started from the last iterate of the previous one (the BFGS model and trust
+region restart, the risk is evaluated afresh there). Every count is static. The whole solve is
+one ``lax.scan``: iteration ``k`` evaluates the trial point the previous iteration proposed
+(a stage's first iteration evaluates the current point under the stage's risk instead), so the
+risk is called at one place, a ``lax.switch`` on the stage index. That index depends only on
+``k``, so under ``vmap`` the switch stays a branch (every lane is in the same stage) and the
+program holds one copy of the iteration, not one per stage (a third of the compile time with
+three stages). A batch of problems is one ``vmap``.
 
 SciPy's SLSQP with JAX gradients (the paper's method) is the reference in the tests and in
 ``benchmarks/bench_optimize.py``.
@@ -50,6 +58,7 @@ from collections.abc import Callable, Sequence
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array
 
 import kinematics as K
@@ -62,9 +71,14 @@ from ._posture import (
     is_feasible,
     min_norm_joint_velocity,
     pose_error,
-    pose_residual,
     velocity_ratio,
 )
+
+# The recommended continuation on DULA (``dula_jax.load_dula(tau_scale=s)`` for each ``s``) and
+# its iterations per stage, for ``GradientConfig(n_iters=DULA_CONTINUATION_ITERS)``; measured in
+# benchmarks/README.md, "Posture optimisation".
+DULA_CONTINUATION = (40.0, 10.0, 1.0)
+DULA_CONTINUATION_ITERS = (16, 4, 4)
 
 
 @jax.tree_util.register_dataclass
@@ -74,7 +88,8 @@ class GradientConfig:
     recompile).
 
     Attributes:
-        n_iters: SQP iterations per risk function (per continuation stage), static.
+        n_iters: SQP iterations per risk function (per continuation stage), static: one count
+            for every stage, or a tuple of one count per stage (as many as risk functions).
         max_step: trust-region radius cap, ``|d|_inf`` in rad, > 0.
         initial_curvature: ``B = initial_curvature * I`` at the start of each stage, > 0.
         regularization: added to the QP's Hessian diagonal, >= 0.
@@ -89,7 +104,7 @@ class GradientConfig:
         velocity_sharpness: ``kappa`` of the smooth maximum in the velocity constraint, > 0.
     """
 
-    n_iters: int = dataclasses.field(default=30, metadata=dict(static=True))
+    n_iters: int | tuple[int, ...] = dataclasses.field(default=30, metadata=dict(static=True))
     max_step: float | Array = 0.2
     initial_curvature: float | Array = 1.0
     regularization: float | Array = 1e-6
@@ -100,7 +115,14 @@ class GradientConfig:
     velocity_sharpness: float | Array = 20.0
 
     def __post_init__(self):
-        check_count("GradientConfig", "n_iters", self.n_iters)
+        if isinstance(self.n_iters, tuple):
+            if not self.n_iters:
+                raise ValueError("GradientConfig.n_iters must be an integer >= 1 or a non-empty "
+                                 "tuple of them, got ()")
+            for count in self.n_iters:
+                check_count("GradientConfig", "n_iters", count)
+        else:
+            check_count("GradientConfig", "n_iters", self.n_iters)
         for name in ("max_step", "initial_curvature", "merit_weight", "velocity_sharpness"):
             check_number("GradientConfig", name, getattr(self, name))
         for name in ("regularization", "validity_weight", "feasibility_rtol", "task_curvature"):
@@ -128,6 +150,37 @@ class GradientResult:
     velocity_ratio: Array  # ()
     multiplier: Array  # ()
     feasible: Array  # ()
+
+
+def pose_linearization(q, params: K.HumanParams, target: PoseTarget):
+    """:func:`optimize.pose_residual` and its Jacobian in closed form: ``(r (12,), J (12, 10))``.
+
+    One pass of the chain: the position rows are the geometric Jacobian's linear rows over
+    ``position_scale``; the rotation rows follow from ``dR/dq_j = [w_j]x R`` (``w_j`` the
+    Jacobian's angular column ``j``, the joint's world axis), i.e. column ``l`` of ``R`` moves
+    by ``w_j x R[:, l]``, in the residual's row-major order and scale.
+    """
+    p, rot = K.hand_pose(q, params)
+    jac = K.hand_jacobian(q, params)
+    dtype = rot.dtype
+    s_p = jnp.asarray(target.position_scale, dtype)
+    s_r = jnp.asarray(target.rotation_scale, dtype)
+    r_pos = (p - target.position.astype(dtype)) / s_p
+    r_rot = ((rot - target.rotation.astype(dtype)) * (np.sqrt(0.5) / s_r)).reshape(9)
+    # d R[k, l] / d q_j = (w_j x R[:, l])[k]: (10 joints, 3 columns l, 3 rows k).
+    d_rot = jnp.cross(jac[3:].T[:, None, :], rot.T[None, :, :])
+    j_rot = jnp.swapaxes(d_rot, 1, 2).reshape(K.N_JOINTS, 9).T * (np.sqrt(0.5) / s_r)
+    return jnp.concatenate([r_pos, r_rot]), jnp.concatenate([jac[:3] / s_p, j_rot])
+
+
+def _stage_counts(n_iters, n_stages: int) -> tuple[int, ...]:
+    if isinstance(n_iters, tuple):
+        if len(n_iters) != n_stages:
+            raise ValueError(f"GradientConfig.n_iters has {len(n_iters)} counts for "
+                             f"{n_stages} risk functions: give one per stage or a single "
+                             f"integer, got {n_iters!r}")
+        return n_iters
+    return (n_iters,) * n_stages
 
 
 def _qp_step(g, h, c, a):
@@ -203,7 +256,8 @@ def optimize_posture_gradient(
 
     Raises:
         ValueError: ``q0`` not a finite float (10,) (finiteness checked when concrete); a
-            ``target`` field of the wrong shape; an empty ``risk_fn`` sequence.
+            ``target`` field of the wrong shape; an empty ``risk_fn`` sequence; a tuple
+            ``config.n_iters`` whose length is not the number of risk functions.
 
     Example:
         >>> import jax.numpy as jnp
@@ -237,24 +291,26 @@ def optimize_posture_gradient(
     task_curvature = jnp.asarray(config.task_curvature, dtype)
     score_of = risk_fns[-1] if score_fn is None else score_fn
 
-    def constraints(q):
-        c = [pose_error(q, params, target) / eps - 1.0]
-        if target.has_velocity:
-            qdot = min_norm_joint_velocity(q, params, target.twist, target.velocity_damping)
-            x = jnp.square(qdot / target.qdot_max)
-            c.append(jax.nn.logsumexp(kappa * x) / kappa - 1.0)
-        return jnp.stack(c).astype(dtype)
+    counts = _stage_counts(config.n_iters, len(risk_fns))
+    m = 2 if target.has_velocity else 1
+
+    def velocity_constraint(q):
+        qdot = min_norm_joint_velocity(q, params, target.twist, target.velocity_damping)
+        x = jnp.square(qdot / target.qdot_max)
+        return (jax.nn.logsumexp(kappa * x) / kappa - 1.0).astype(dtype)
 
     def linearise(q):
         """Constraint values (m,), gradients (m, n) and ``2 J'J / epsilon`` (n, n), the
-        Gauss-Newton curvature of the pose constraint, by forward mode (kinematics only)."""
-        def value(x):
-            c = constraints(x)
-            return (c, pose_residual(x, params, target)), c
-
-        (jac_c, jres), c = jax.jacfwd(value, has_aux=True)(q)
-        jres = jres.astype(dtype)  # float64 under x64 when the target carries float64 scales
-        return c, jac_c.astype(dtype), 2.0 * jres.T @ jres / eps
+        Gauss-Newton curvature of the pose constraint (kinematics only)."""
+        r, jres = pose_linearization(q, params, target)
+        r, jres = r.astype(dtype), jres.astype(dtype)
+        c = [jnp.sum(jnp.square(r)) / eps - 1.0]
+        a = [2.0 * (jres.T @ r) / eps]
+        if target.has_velocity:
+            c_v, a_v = jax.value_and_grad(velocity_constraint)(q)
+            c.append(c_v)
+            a.append(a_v.astype(dtype))
+        return jnp.stack(c).astype(dtype), jnp.stack(a), 2.0 * jres.T @ jres / eps
 
     def certify(q, best):
         best_q, best_score = best
@@ -262,70 +318,82 @@ def optimize_posture_gradient(
         better = is_feasible(q, params, target, config.feasibility_rtol) & (score < best_score)
         return jnp.where(better, q, best_q), jnp.where(better, score, best_score)
 
-    m = 2 if target.has_velocity else 1
+    def value_and_grad(stage, x):
+        # The risk may compute in another precision (float64 weights under x64): the iterates
+        # keep q0's dtype, so the scan's carry keeps one type.
+        branches = [
+            jax.value_and_grad(
+                lambda y, f=f: (f(y) + w_valid * K.validity_penalty(y, params)).astype(dtype))
+            for f in risk_fns]
+        if len(branches) == 1:
+            return branches[0](x)
+        return jax.lax.switch(stage, branches, x)
 
-    def stage(carry, f_risk):
-        q, lam, rho, best = carry
+    def propose(q, c, a, hc, b, g, lam, delta):
+        """The next trial point from ``q``: ``(trial, step d, QP multipliers mu, sigma)``."""
+        # The pose constraint's Gauss-Newton curvature, weighted by its multiplier but at
+        # least task_curvature: inside the tolerance (where the linearised constraint is
+        # blind, its gradient vanishing at zero error) it keeps steps near the pose
+        # manifold. A change of the QP's Hessian moves no KKT point.
+        sigma = jnp.maximum(lam[0], task_curvature)
+        h = b + sigma * hc + reg * eye
+        d, mu = _qp_step(g, h, c, a)
+        d = d * jnp.minimum(1.0, delta / jnp.maximum(jnp.max(jnp.abs(d)), 1e-30))
+        d = jnp.clip(q + d, lo, hi) - q
+        # Second-order correction (N&W section 18.3): the constraints curve strongly along
+        # the pose manifold, so the linearised step drifts off it; one min-norm Newton step
+        # on the active constraints (kinematics only, no risk evaluation) brings it back.
+        c_s, a_s, _ = linearise(q + d)
+        active = (mu > 0) | (c_s > 0)
+        both = active[:, None] & active[None, :]
+        eye_m = jnp.eye(m, dtype=dtype)
+        gram = jnp.where(both, a_s @ a_s.T, eye_m) + 1e-12 * eye_m
+        # Active in the QP: remove the linearisation's error; newly violated: restore.
+        excess = jnp.where(mu > 0, c_s - (c + a @ d), jnp.maximum(c_s, 0.0))
+        nu = jnp.where(active, jnp.linalg.solve(gram, jnp.where(active, excess, 0.0)), 0.0)
+        d = jnp.clip(q + d - a_s.T @ nu, lo, hi) - q
+        return (q + d).astype(dtype), d, mu, sigma
 
-        def objective(x):
-            # The risk may compute in another precision (float64 weights under x64): the
-            # iterates keep q0's dtype, so the scan's carry keeps one type.
-            return (f_risk(x) + w_valid * K.validity_penalty(x, params)).astype(dtype)
+    # Stage of every scan iteration and whether it is the stage's first (static schedule:
+    # one evaluation at the stage's start, then its n_iters steps).
+    schedule = np.repeat(np.arange(len(counts)), np.asarray(counts) + 1)
+    first = np.zeros(schedule.size, bool)
+    first[np.cumsum((0,) + counts[:-1]) + np.arange(len(counts))] = True
 
-        f, g = jax.value_and_grad(objective)(q)
-        c, a, hc = linearise(q)
-        init = (q, f, g, c, a, hc, curvature0 * eye, max_step, lam, rho, best)
-
-        def step(state, _):
-            q, f, g, c, a, hc, b, delta, lam, rho, best = state
-            # The pose constraint's Gauss-Newton curvature, weighted by its multiplier but at
-            # least task_curvature: inside the tolerance (where the linearised constraint is
-            # blind, its gradient vanishing at zero error) it keeps steps near the pose
-            # manifold. A change of the QP's Hessian moves no KKT point.
-            sigma = jnp.maximum(lam[0], task_curvature)
-            h = b + sigma * hc + reg * eye
-            d, mu = _qp_step(g, h, c, a)
-            d = d * jnp.minimum(1.0, delta / jnp.maximum(jnp.max(jnp.abs(d)), 1e-30))
-            d = jnp.clip(q + d, lo, hi) - q
-            # Second-order correction (N&W section 18.3): the constraints curve strongly along
-            # the pose manifold, so the linearised step drifts off it; one min-norm Newton step
-            # on the active constraints (kinematics only, no risk evaluation) brings it back.
-            c_s, a_s, _ = linearise(q + d)
-            active = (mu > 0) | (c_s > 0)
-            both = active[:, None] & active[None, :]
-            eye_m = jnp.eye(m, dtype=dtype)
-            gram = jnp.where(both, a_s @ a_s.T, eye_m) + 1e-12 * eye_m
-            # Active in the QP: remove the linearisation's error; newly violated: restore.
-            excess = jnp.where(mu > 0, c_s - (c + a @ d), jnp.maximum(c_s, 0.0))
-            nu = jnp.where(active, jnp.linalg.solve(gram, jnp.where(active, excess, 0.0)), 0.0)
-            d = jnp.clip(q + d - a_s.T @ nu, lo, hi) - q
-            q_t = (q + d).astype(dtype)
-            f_t, g_t = jax.value_and_grad(objective)(q_t)
-            c_t, a_t, hc_t = linearise(q_t)
-            # Augmented-Lagrangian merit with the new QP multipliers: unlike the L1 merit it
-            # accepts full steps along a curved active constraint (no Maratos effect).
-            actual = _al_merit(f, c, mu, rho) - _al_merit(f_t, c_t, mu, rho)
-            accept = (actual > 0) & jnp.isfinite(f_t) & jnp.all(jnp.isfinite(g_t))
-            # Structured secant: B models the Lagrangian's Hessian less the explicit term.
-            b_t = _bfgs(b, d, g_t - g + (a_t - a).T @ mu - sigma * hc_t @ d)
-            pick = lambda new, old: jnp.where(accept, new, old)  # noqa: E731
-            best = jax.lax.cond(accept, lambda: certify(q_t, best), lambda: best)
-            state = (pick(q_t, q), pick(f_t, f), pick(g_t, g), pick(c_t, c), pick(a_t, a),
-                     pick(hc_t, hc), pick(b_t, b),
-                     jnp.where(accept, jnp.minimum(2.0 * delta, max_step), 0.25 * delta),
-                     pick(mu, lam), rho, best)
-            return state, None
-
-        state, _ = jax.lax.scan(step, init, length=config.n_iters)
-        q, *_, lam, rho, best = state
-        return (q, lam, rho, best)
+    def step(state, xs):
+        stage, is_first = xs
+        (q, f, g, c, a, hc, b, delta, lam, rho, best, q_t, d, mu, sigma) = state
+        # A stage starts at the current point under its own risk: nothing to compare.
+        q_t = jnp.where(is_first, q, q_t)
+        f_t, g_t = value_and_grad(stage, q_t)
+        c_t, a_t, hc_t = linearise(q_t)
+        # Augmented-Lagrangian merit with the new QP multipliers: unlike the L1 merit it
+        # accepts full steps along a curved active constraint (no Maratos effect).
+        actual = _al_merit(f, c, mu, rho) - _al_merit(f_t, c_t, mu, rho)
+        ok = jnp.isfinite(f_t) & jnp.all(jnp.isfinite(g_t))
+        accept = is_first | ((actual > 0) & ok)
+        # Structured secant: B models the Lagrangian's Hessian less the explicit term.
+        b_t = _bfgs(b, d, g_t - g + (a_t - a).T @ mu - sigma * hc_t @ d)
+        b_t = jnp.where(is_first, curvature0 * eye, b_t)
+        best = jax.lax.cond(accept & ~is_first, lambda: certify(q_t, best), lambda: best)
+        pick = lambda new, old: jnp.where(accept, new, old)  # noqa: E731
+        q, f, g, c, a, hc, b = (pick(q_t, q), pick(f_t, f), pick(g_t, g), pick(c_t, c),
+                                pick(a_t, a), pick(hc_t, hc), pick(b_t, b))
+        delta = jnp.where(is_first, max_step,
+                          jnp.where(accept, jnp.minimum(2.0 * delta, max_step), 0.25 * delta))
+        lam = jnp.where(accept & ~is_first, mu, lam)
+        q_t, d, mu, sigma = propose(q, c, a, hc, b, g, lam, delta)
+        return (q, f, g, c, a, hc, b, delta, lam, rho, best, q_t, d, mu, sigma), None
 
     q = jnp.clip(q0, lo, hi)
     best = certify(q, (q, jnp.asarray(jnp.inf, dtype)))
-    carry = (q, jnp.zeros(m, dtype), jnp.asarray(config.merit_weight, dtype), best)
-    for f_risk in risk_fns:  # static: one scan per continuation stage
-        carry = stage(carry, f_risk)
-    q_last, lam, _, (best_q, best_score) = carry
+    c, a, hc = linearise(q)
+    zero = jnp.zeros((), dtype)
+    init = (q, zero, jnp.zeros(n, dtype), c, a, hc, curvature0 * eye, max_step,
+            jnp.zeros(m, dtype), jnp.asarray(config.merit_weight, dtype), best, q,
+            jnp.zeros(n, dtype), jnp.zeros(m, dtype), task_curvature)
+    state, _ = jax.lax.scan(step, init, (jnp.asarray(schedule), jnp.asarray(first)))
+    q_last, lam, (best_q, best_score) = state[0], state[8], state[10]
     found = jnp.isfinite(best_score)
     q = jnp.where(found, best_q, q_last)
     return GradientResult(
