@@ -9,8 +9,10 @@ reference's score (a much larger CEM with restarts, on the first ``--n-ref`` pro
 once and cached in ``--reference-dir`` as ``reference_KEY.json``, KEY a hash of the problem set
 and the reference's settings, so later runs read it; ``--reference-only`` computes it alone, as
 a background job), and
-milliseconds per problem: single (one problem per call, the median of ``--n-single`` calls)
-and amortised (all problems in one ``vmap``). Times are after compile, float32.
+milliseconds per problem: single (one problem per call, the median and the best of ``--n-single``
+calls)
+and amortised (all problems in one ``vmap``, the best of up to 3 calls). Times are after
+compile, float32.
 
 Methods run on a subset are marked with their problem count (CEM and the old AL-LBFGS solver on
 ``--n-subset``, SciPy SLSQP, a Python loop, on ``--n-slsqp``): their means are over that
@@ -81,16 +83,24 @@ def _compile(fn, *args):
 
 
 def _time_batch(fn, *args):
-    """One compile, then one timed call: (output, compile s, run s)."""
+    """One compile, then the best of up to 3 timed calls (one when a call takes over 10 s):
+    (output, compile s, run s)."""
     compiled, c_sec = _compile(fn, *args)
-    t0 = time.perf_counter()
-    out = jax.block_until_ready(compiled(*args))
-    return out, c_sec, time.perf_counter() - t0
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        out = jax.block_until_ready(compiled(*args))
+        best = min(best, time.perf_counter() - t0)
+        if best > 10.0:
+            break
+    return out, c_sec, best
 
 
 def _time_single(fn, args_of, n_single: int):
     """One compile, then the median of ``n_single`` calls of the same compiled function on
-    different problems (same shapes: no recompile): (compile s, median s)."""
+    different problems (same shapes: no recompile): (compile s, median s, best s). On a loaded
+    machine the median mostly measures the scheduler (a preempted call waits a time slice);
+    the best is the least disturbed call (``benchmarks/_timing.best_of``)."""
     compiled, c_sec = _compile(fn, *args_of(0))
     jax.block_until_ready(compiled(*args_of(0)))
     times = []
@@ -99,7 +109,7 @@ def _time_single(fn, args_of, n_single: int):
         t0 = time.perf_counter()
         jax.block_until_ready(compiled(*args))
         times.append(time.perf_counter() - t0)
-    return c_sec, float(np.median(times))
+    return c_sec, float(np.median(times)), float(np.min(times))
 
 
 def _batched(one, chunk: int | None):
@@ -281,10 +291,11 @@ def main(argv=None) -> None:
         q, c_batch, sec = _time_batch(_batched(one, chunks.get(name)), keys[:m], qs[:m],
                                       _row(targets, slice(0, m)))
         _log(f"  batch: compile {c_batch:.1f} s, run {sec:.2f} s")
-        c_single, single = _time_single(one, lambda i: (keys[i], qs[i], _row(targets, i)),
-                                        min(args.n_single, m))
-        _log(f"  single: compile {c_single:.1f} s, median {single * 1e3:.1f} ms")
-        results[name] = (np.asarray(q), m, sec / m, single)
+        c_single, single, best = _time_single(
+            one, lambda i: (keys[i], qs[i], _row(targets, i)), min(args.n_single, m))
+        _log(f"  single: compile {c_single:.1f} s, median {single * 1e3:.1f} ms, "
+             f"best {best * 1e3:.1f} ms")
+        results[name] = (np.asarray(q), m, sec / m, single, best)
         timing[name] = (c_batch, c_single)
 
     # The paper's method, SciPy SLSQP on DULA (tau 1) with JAX gradients, one problem at a time.
@@ -299,7 +310,7 @@ def main(argv=None) -> None:
         q_sl = np.stack([slsqp_solve(qs[i], params, _row(targets, i), risk)
                          for i in range(n_sl)])
         sec = (time.perf_counter() - t0) / n_sl
-        results["SciPy SLSQP on DULA tau 1 (paper's method)"] = (q_sl, n_sl, sec, sec)
+        results["SciPy SLSQP on DULA tau 1 (paper's method)"] = (q_sl, n_sl, sec, sec, sec)
         _log(f"  done SLSQP: {sec * n_sl:.1f} s")
 
     _log(f"reference ({n_ref} problems)")
@@ -314,14 +325,16 @@ def main(argv=None) -> None:
           f"jax {jax.__version__}; load average {load0[0]:.1f} at start, {load1[0]:.1f} at end",
           file=buf)
     print(f"# reference: best of 4 CEM runs (N=20000 x 40, init std 0.25, 0.25, 0.5, 0.5) on the "
-          f"first {n_ref} problems, {ref_sec:.0f} s; its mean RULA {ref.mean():.2f}", file=buf)
+          f"first {n_ref} problems ({ref_sec:.0f} s here; cached in "
+          f"reference_{reference_key(qs[:n_ref])}.json when it was computed before); its mean "
+          f"RULA {ref.mean():.3f}", file=buf)
     head = (f"| {'method':44s} | {'problems':>8s} | {'RULA before -> after':>20s} | "
             f"{'lowered':>7s} | {'raised':>6s} | {'feasible':>8s} | {'reaches ref':>11s} | "
-            f"{'ms single':>9s} | {'ms amortised':>12s} |")
+            f"{'ms single':>9s} | {'best':>6s} | {'ms amortised':>12s} |")
     print(head, file=buf)
     print("|" + "|".join("-" * (len(c) - 1) + (":" if i else "-")
                          for i, c in enumerate(head.strip("|").split("|"))) + "|", file=buf)
-    for name, (q, m, amort, single) in results.items():
+    for name, (q, m, amort, single, best) in results.items():
         after = np.asarray(rula(jnp.asarray(q)))
         ok = np.asarray(feas(jnp.asarray(q), _row(targets, slice(0, m))))
         k = min(m, n_ref)
@@ -329,9 +342,9 @@ def main(argv=None) -> None:
         print(f"| {name:44s} | {m:8d} | {before[:m].mean():8.2f} -> {after.mean():8.2f} | "
               f"{np.mean(after < before[:m]) * 100:6.1f}% | "
               f"{np.mean(after > before[:m]) * 100:5.1f}% | {ok.mean() * 100:7.1f}% | "
-              f"{reach:10.1f}% | {single * 1e3:9.2f} | "
+              f"{reach:10.1f}% | {single * 1e3:9.2f} | {best * 1e3:6.2f} | "
               f"{amort * 1e3:12.3f} |", file=buf)
-    for name, (q, m, _, _) in results.items():
+    for name, (q, m, *_) in results.items():
         if m < n_sub:
             continue
         after = np.asarray(rula(jnp.asarray(q[:n_sub])))
