@@ -129,6 +129,14 @@ class LoopConfig:
         leader: the leader device (workspace, sensing noise).
         position_scale, rotation_scale, epsilon: the suggestion's ``optimize.PoseTarget``
             tolerance around the leader's reading (m, rad, ()).
+        belief_tolerance: with ``posture="estimate"``, a suggestion is shown only at plan
+            periods where the belief explains the leader's reading: its grip pose within
+            ``belief_tolerance * epsilon`` of the reading in the target's weighted squared
+            error (``optimize.pose_error``; 1 is the suggestion's own tolerance, 1 cm alone or
+            0.1 rad alone by default). Beyond it the filter has lost the posture, and the
+            person plans with acceptance 0 (``TeleopRun.suggestion_shown`` False). Default 4
+            (2 cm alone, 0.2 rad alone); ``inf`` shows every suggestion. Unused with the true
+            posture, which explains the reading by construction.
         reconfigure: interface reconfiguration (the paper's Eq. 7, :class:`teleop.PauseConfig`):
             clutch on held high risk, move to a resume posture, re-engage; None (default) for
             none, the paper's comparison. None and a config are different programs.
@@ -149,6 +157,7 @@ class LoopConfig:
     position_scale: float | Array = 0.01
     rotation_scale: float | Array = 0.1
     epsilon: float | Array = 1.0
+    belief_tolerance: float | Array = 4.0
     reconfigure: PauseConfig | None = None
     correction: CorrectionConfig | None = None
 
@@ -163,6 +172,7 @@ class LoopConfig:
         check_count("LoopConfig", "steps_per_plan", self.steps_per_plan)
         for name in ("control_dt", "position_scale", "rotation_scale", "epsilon"):
             check_number("LoopConfig", name, getattr(self, name))
+        check_number("LoopConfig", "belief_tolerance", self.belief_tolerance, allow_inf=True)
         if self.posture not in ("estimate", "true"):
             raise ValueError(f"LoopConfig.posture must be 'estimate' or 'true', "
                              f"got {self.posture!r}")
@@ -187,6 +197,9 @@ class TeleopRun:
         q_std: the filter's posterior spread per joint, (n_steps, 10) (zeros with the truth).
         q_star: the suggestion in force during each period, (n_steps, 10).
         suggestion_feasible: the suggestion kept the pose within tolerance, (n_steps,).
+        suggestion_shown: the suggestion was shown to the person (the belief explained the
+            reading, ``LoopConfig.belief_tolerance``), (n_steps,) bool; always True with the
+            true posture.
         grip: the grip (leader handle) position, (n_steps, 3).
         tool: the follower's tool position, (n_steps, 3).
         command: the follower's commanded tool position, (n_steps, 3).
@@ -209,6 +222,7 @@ class TeleopRun:
     q_std: ArrayLike
     q_star: ArrayLike
     suggestion_feasible: ArrayLike
+    suggestion_shown: ArrayLike
     grip: ArrayLike
     tool: ArrayLike
     command: ArrayLike
@@ -366,7 +380,7 @@ def simulate(
 
     def control(carry, inputs):
         step, qdot = inputs
-        q, fstate, progress, filt, belief, spread, q_star, feasible, _, ext = carry
+        q, fstate, progress, filt, belief, spread, q_star, feasible, shown, _, ext = carry
         q = jnp.clip(q + qdot * dt, lo, hi)
         reading = read(q, qdot, step)
         if estimate:
@@ -398,12 +412,14 @@ def simulate(
         else:
             progress = moved
         record = dict(t=step * dt, q=q, q_belief=belief, q_std=spread, q_star=q_star,
-                      suggestion_feasible=feasible, grip=reading[0], tool=tool[0],
+                      suggestion_feasible=feasible, suggestion_shown=shown,
+                      grip=reading[0], tool=tool[0],
                       command=cmd[0], command_rotation=cmd[1],
                       goal=progress.goal + progress.done,
                       goal_position_error=e_pos, goal_rotation_error=e_rot,
                       robot_q=follower.joints(follower.model, fstate), **extra_record(ext))
-        carry = (q, fstate, progress, filt, belief, spread, q_star, feasible, reading, ext)
+        carry = (q, fstate, progress, filt, belief, spread, q_star, feasible, shown, reading,
+                 ext)
         return carry, record
 
     def decide(ext, k, belief, progress, reading):
@@ -474,10 +490,18 @@ def simulate(
         cmd = follower_command(cstate, *reading, cconfig)
         goal_p, goal_r = current_goal(task, progress)
         q_star, accept = sug.q, alpha
+        shown = jnp.asarray(True)
+        if estimate:
+            # A belief that does not reproduce the reading is a posture the person is not in
+            # (the filter lost them, e.g. in a fast turn): a suggestion built on it pulls the
+            # person toward that posture, against the goal. Show nothing then.
+            shown = (O.pose_error(belief, params, target)
+                     <= config.belief_tolerance * config.epsilon)
+            accept = jnp.where(shown, alpha, jnp.zeros_like(alpha))
         if ext is not None and reconf is not None:
             # Paused, the person moves to the resume posture; the follower term is constant.
             q_star = jnp.where(ext.pause.paused, ext.pause.q_resume, sug.q)
-            accept = jnp.where(ext.pause.paused, jnp.ones_like(alpha), alpha)
+            accept = jnp.where(ext.pause.paused, jnp.ones_like(alpha), accept)
         plan = mpc_plan(q, mpc_shift(plan, config.mpc.replan_steps), params, cstate,
                         cconfig, goal_p, goal_r, q_star, accept, config.mpc,
                         follower_bias=tool[0] - cmd[0], leader=config.leader)
@@ -486,9 +510,10 @@ def simulate(
         index = jnp.minimum(jnp.floor(jnp.arange(config.steps_per_plan) * dt
                                       / config.mpc.dt + 1e-9).astype(jnp.int32),
                             config.mpc.horizon - 1)
-        inner = (q, fstate, progress, filt, belief, spread, sug.q, sug.feasible, reading, ext)
+        inner = (q, fstate, progress, filt, belief, spread, sug.q, sug.feasible, shown, reading,
+                 ext)
         inner, record = jax.lax.scan(control, inner, (steps, plan[index]))
-        q, fstate, progress, filt, belief, spread, _, _, reading, ext = inner
+        q, fstate, progress, filt, belief, spread, _, _, _, reading, ext = inner
         return (q, plan, fstate, progress, filt, belief, spread, reading, ext), record
 
     carry = (q0, plan0, fstate, task_progress_init(q0.dtype), filt, belief, spread, reading0,

@@ -19,7 +19,8 @@ def _run(q):
     tool = np.tile([0.5, 0.0, 0.4], (N, 1))
     return T.TeleopRun(
         t=np.arange(1, N + 1) * 0.01, q=qs, q_belief=qs + np.radians(2.0), q_std=np.zeros_like(qs),
-        q_star=qs, suggestion_feasible=np.ones(N, bool), grip=np.zeros((N, 3)),
+        q_star=qs, suggestion_feasible=np.ones(N, bool), suggestion_shown=np.ones(N, bool),
+        grip=np.zeros((N, 3)),
         tool=tool, command=tool - [0.002, 0.0, 0.0], goal=np.full(N, 3, np.int32),
         goal_position_error=np.full(N, 0.02), goal_rotation_error=np.full(N, np.radians(12.0)),
         robot_q=np.zeros((N, 7)), command_rotation=np.tile(np.eye(3), (N, 1, 1)),

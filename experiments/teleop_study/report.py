@@ -48,6 +48,7 @@ def summarise(rows: list[dict], cfg, walls: dict, timing: dict, info: dict) -> d
                         [r["applied"][r["t"] <= (r["completion_time"] if np.isfinite(
                             r["completion_time"]) else np.inf)] > 4 for r in rs]))),
                     suggestion_feasible=_mean(rs, "suggestion_feasible"),
+                    suggestion_shown=_mean(rs, "suggestion_shown"),
                     estimation_median_deg=_mean(rs, "estimation_median_deg"),
                     tracking_mean_mm=_mean(rs, "tracking_mean_mm")))
     return dict(settings=info, table=table, wall_s=walls,
@@ -128,14 +129,15 @@ def markdown(summary: dict) -> str:
     lines += ["", "## Per method, posture source and alpha (means over tasks and people)", "",
               "| method | posture | alpha | runs | completed | completion (s, median) | "
               "applied RULA | suggested RULA | steps > 4 | feasible suggestions | "
-              "estimate median dev | follower tracking |",
-              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+              "shown suggestions | estimate median dev | follower tracking |",
+              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in summary["table"]:
         lines.append(
             f"| {r['method']} | {r['posture']} | {r['alpha']:g} | {r['runs']} | "
             f"{100 * r['completed']:.0f}% | {_f(r['completion_time_median'], 1)} | "
             f"{_f(r['rula_applied_mean'])} | {_f(r['rula_suggested_mean'])} | "
             f"{100 * r['share_above_4']:.1f}% | {100 * r['suggestion_feasible']:.0f}% | "
+            f"{_f(100 * r.get('suggestion_shown', float('nan')), 0)}% | "
             f"{_f(r['estimation_median_deg'], 1)} deg | {_f(r['tracking_mean_mm'], 1)} mm |")
     lines += ["", "Time per suggestion (ms, after compile): " + ", ".join(
         f"{m} median {v['median']:.1f} (p90 {v['p90']:.1f})"

@@ -195,6 +195,7 @@ def run_condition(cfg: StudyConfig, method: str, posture: str, follower, progres
             rula_suggested_mean=float(np.mean(suggested[until])),
             rula_applied_max=int(np.max(applied[until])),
             suggestion_feasible=float(np.mean(run.suggestion_feasible)),
+            suggestion_shown=float(np.mean(run.suggestion_shown)),
             estimation_median_deg=float(np.degrees(np.median(np.abs(run.q_belief - run.q)))),
             tracking_mean_mm=float(1e3 * np.mean(np.linalg.norm(run.tool - run.command,
                                                                 axis=1))),
