@@ -15,7 +15,10 @@ One control period (``control_dt``, 100 Hz by default) is
 
 Every ``steps_per_plan`` periods (10 Hz by default) the system suggests ``q*`` (Eq. 5 on its
 belief, :mod:`teleop._suggest`) and the person re-plans toward the current goal with acceptance
-``alpha``. The periods are an inner ``lax.scan`` inside an outer scan over plans, so one run is
+``alpha``. With the estimate in the loop, the suggestion is shown only while the belief explains
+the leader's reading (its grip pose within ``LoopConfig.belief_tolerance`` of it); a belief that
+does not is a posture the person is not in, and the person then plans with acceptance 0.
+The periods are an inner ``lax.scan`` inside an outer scan over plans, so one run is
 one XLA program, and ``vmap`` over ``alpha``, people (``HumanParams``), seeds and tasks of equal
 goal count batches it.
 

@@ -42,6 +42,7 @@ def test_a_stalled_run_is_described():
     assert np.isclose(d["tracking_mm"], 2.0)
     assert d["joint_speed_deg_s"] == 0.0
     assert np.isclose(d["belief_error_deg"], 2.0) and d["suggestion_distance_deg"] == 0.0
+    assert d["suggestion_shown"] == 1.0
     # A leader box whose top face is 5 cm below the grip: 50 mm outside.
     p = np.asarray(K.hand_pose(np.clip(q, lo, hi), params)[0])
     box = T.LeaderConfig(base_position=np.zeros(3), workspace_lower=p - [0.1, 0.1, 0.2],

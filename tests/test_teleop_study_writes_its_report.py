@@ -23,6 +23,7 @@ def test_tiny_study_writes_every_output(tmp_path):
         assert r["n_goals"] == 6 and 0 <= r["goals_reached"] <= 6
         assert 1 <= r["rula_applied_mean"] <= 7 and 1 <= r["rula_applied_max"] <= 7
         assert r["estimation_median_deg"] == 0.0  # the true posture is the belief
+        assert r["suggestion_shown"] == 1.0  # and it explains every reading
         assert r["applied"].shape == r["t"].shape == (CFG.n_plans * 10,)
     timing = suggestion_timing(CFG, n=2)
     info.update(quick=True, seconds=1.0, load_average_1min=0.0)

@@ -11,7 +11,8 @@ for a run that did not finish, where it stalled: the goal it was on, the tool's 
 rotation error to it over the last second, the person's joints at (within 0.1 degree of) a
 fixed limit, the shoulder ceiling's margin, how far the true grip is outside the leader's
 workspace (the handle is clamped there), the follower's tracking error, how far the belief is
-from the true posture and the suggestion from the posture. ``--out`` writes
+from the true posture, the suggestion from the posture, and how often the suggestion was
+shown (``LoopConfig.belief_tolerance``). ``--out`` writes
 the rows as JSON.
 """
 
@@ -62,6 +63,7 @@ def _diagnose(run, n_goals, params, leader, dt=0.01, window_s=1.0):
             np.abs(np.asarray(run.q_belief)[tail] - q), axis=0)))),
         suggestion_distance_deg=float(np.degrees(np.median(np.linalg.norm(
             np.asarray(run.q_star)[tail] - q, axis=1)))),
+        suggestion_shown=float(np.mean(np.asarray(run.suggestion_shown)[tail])),
     )
 
 
@@ -157,7 +159,8 @@ def main(argv=None) -> int:
                      f"{row['grip_outside_workspace_mm']:.1f} mm, tracking "
                      f"{row['tracking_mm']:.1f} mm, joint speed {row['joint_speed_deg_s']:.1f} "
                      f"deg/s, belief off by up to {row['belief_error_deg']:.1f} deg (worst "
-                     f"joint's median), suggestion {row['suggestion_distance_deg']:.1f} deg away")
+                     f"joint's median), suggestion {row['suggestion_distance_deg']:.1f} deg away, "
+                     f"shown {100 * row['suggestion_shown']:.0f}% of the time")
         print(text)
     n_done = sum(r["completed"] for r in rows)
     print(f"[goals] {n_done} of {len(rows)} runs reached every goal; "
