@@ -19,7 +19,8 @@ def _run(q):
     tool = np.tile([0.5, 0.0, 0.4], (N, 1))
     return T.TeleopRun(
         t=np.arange(1, N + 1) * 0.01, q=qs, q_belief=qs + np.radians(2.0), q_std=np.zeros_like(qs),
-        q_star=qs, suggestion_feasible=np.ones(N, bool), grip=np.zeros((N, 3)),
+        q_star=qs, suggestion_feasible=np.ones(N, bool), suggestion_shown=np.ones(N, bool),
+        grip=np.zeros((N, 3)),
         tool=tool, command=tool - [0.002, 0.0, 0.0], goal=np.full(N, 3, np.int32),
         goal_position_error=np.full(N, 0.02), goal_rotation_error=np.full(N, np.radians(12.0)),
         robot_q=np.zeros((N, 7)), command_rotation=np.tile(np.eye(3), (N, 1, 1)),
@@ -41,6 +42,7 @@ def test_a_stalled_run_is_described():
     assert np.isclose(d["tracking_mm"], 2.0)
     assert d["joint_speed_deg_s"] == 0.0
     assert np.isclose(d["belief_error_deg"], 2.0) and d["suggestion_distance_deg"] == 0.0
+    assert d["suggestion_shown"] == 1.0
     # A leader box whose top face is 5 cm below the grip: 50 mm outside.
     p = np.asarray(K.hand_pose(np.clip(q, lo, hi), params)[0])
     box = T.LeaderConfig(base_position=np.zeros(3), workspace_lower=p - [0.1, 0.1, 0.2],
