@@ -11,7 +11,8 @@ time is printed apart from run time (the first call minus the best later one).
 
 ``python benchmarks/bench_teleop_loop.py [--particles N] [--seconds S] [--batch 1,8,32]
 [--batch-method gradient] [--save]`` (``--save`` writes results/teleop/bench_teleop_loop.txt).
-Compiling each program takes one to a few minutes on two cores.
+Compiling each program takes one to a few minutes on two cores; the programs are kept in JAX's
+persistent compilation cache (``experiments/common/cache.py``), so a rerun reads them back.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import estimation as E
 import kinematics as K
 import teleop as T
 from dula_jax.files import write_atomic
+from experiments.common.cache import use_compilation_cache
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -60,6 +62,9 @@ def main(argv=None) -> int:
     ap.add_argument("--save", action="store_true")
     args = ap.parse_args(argv)
     jax.config.update("jax_enable_x64", True)
+    # A program compiled once is read back by later runs (and by a run of another checkout
+    # that builds the same program): its "compile s" then measures the cache's read.
+    use_compilation_cache()
 
     params = K.params_from_height(1.71)
     task = T.reach_place_task()
