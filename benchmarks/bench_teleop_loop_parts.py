@@ -7,7 +7,8 @@ loop (``estimation._xla.no_fusion_emitters``), in float64 as the loop runs:
 
 - the streaming particle filter's step (``estimation.filter_step``, 100 Hz),
 - the MJX follower's control step (``Follower.step``, 10 physics substeps, 100 Hz) and its
-  tool pose (``Follower.tool_pose``, read after each step),
+  tool pose (``Follower.tool_pose``, read after each step), the model a constant of the
+  program as in ``teleop.simulate_jit``,
 - the leader reading and the coupling's command (100 Hz),
 - the person's MPC re-plan (``teleop.mpc_plan``, 10 Hz),
 - the gradient suggestion and the CEM suggestion (10 Hz).
@@ -64,13 +65,11 @@ def main(argv=None) -> int:
     jit = lambda f: jax.jit(f, compiler_options=no_fusion_emitters())  # noqa: E731
 
     params = K.params_from_height(1.71)
-    task = T.reach_place_task()
     follower = T.mjx_follower()
     cfg = T.LoopConfig(filter=T.default_filter(args.particles))
     q0 = jnp.asarray(E.WORKING_POSTURE)
     dt = jnp.asarray(cfg.control_dt)
     pos0, rot0 = K.hand_pose(q0, params)
-    reading0 = (pos0, rot0, jnp.zeros(6))
     fstate0 = follower.init(follower.model, None)
     tool0 = follower.tool_pose(follower.model, fstate0)
     coupling = T.coupling_init(pos0, rot0, tool0[0], tool0[1])
@@ -80,8 +79,6 @@ def main(argv=None) -> int:
 
     def obs(i):
         return E.GripObservation(pos0 + wobble * i * dt, rot0, wobble, jnp.zeros(3), dt)
-
-    parts = {}
 
     def filter_part():
         s0 = E.filter_init(jax.random.key(0), obs(0), params, cfg.filter)
