@@ -9,8 +9,12 @@ second) of ``teleop.simulate_batch`` at each batch size of ``--batch`` (the esti
 suggestion in the loop, alpha spread over [0, 1]), beside the single scenario's rate. Compile
 time is printed apart from run time (the first call minus the best later one).
 
-``python benchmarks/bench_teleop_loop.py [--particles N] [--seconds S] [--batch 1,8,32]
-[--batch-method gradient] [--save]`` (``--save`` writes results/teleop/bench_teleop_loop.txt).
+``python benchmarks/bench_teleop_loop.py [--particles N] [--seconds S] [--repeats 2]
+[--batch 1,8,32] [--batch-method gradient] [--save]`` (the best of ``--repeats`` runs of each
+single-scenario loop counts: the least disturbed on a shared machine; ``--save`` writes
+results/teleop/bench_teleop_loop.txt). The header names the checkout whose ``teleop`` was
+imported and its commit: run the script with ``PYTHONPATH`` set to another checkout to time
+that one with the same measurement.
 Compiling each program takes one to a few minutes on two cores; the programs are kept in JAX's
 persistent compilation cache (``experiments/common/cache.py``), so a rerun reads them back.
 """
@@ -50,6 +54,20 @@ def _uptime() -> str:
         return f"load average {os.getloadavg()[0]:.2f}"
 
 
+def _library() -> str:
+    """The checkout whose ``teleop`` this process imported, and its commit."""
+    tree = Path(T.__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(["git", "-C", str(tree), "rev-parse", "--short", "HEAD"],
+                              capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(tree), "status", "--porcelain",
+                                "--untracked-files=no"], capture_output=True, text=True,
+                               check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return str(tree)
+    return f"{tree} at {head}{' + changes' if dirty else ''}"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="bench_teleop_loop")
     ap.add_argument("--particles", type=int, default=1000)
@@ -59,6 +77,8 @@ def main(argv=None) -> int:
                     help="the loop the batches run")
     ap.add_argument("--methods", default="none,gradient,cem",
                     help="comma-separated single-scenario loops ('' none)")
+    ap.add_argument("--repeats", type=int, default=2,
+                    help="timed runs per single-scenario loop after the first (the best counts)")
     ap.add_argument("--save", action="store_true")
     args = ap.parse_args(argv)
     jax.config.update("jax_enable_x64", True)
@@ -74,6 +94,7 @@ def main(argv=None) -> int:
     lines = [f"bench_teleop_loop: {args.seconds:g} s simulated per run, 100 Hz control, 10 Hz "
              f"suggestions, MJX follower, {args.particles} particles; "
              f"load average {os.getloadavg()[0]:.1f}; {jax.devices()[0].device_kind}",
+             f"library: {_library()}",
              f"uptime: {_uptime()}",
              f"{'loop':44s} {'compile s':>9s} {'run s':>7s} {'x real time':>11s}"]
     for line in lines:
@@ -91,7 +112,7 @@ def main(argv=None) -> int:
                            filter=T.default_filter(args.particles))
         first = _time(T.simulate_jit, jax.random.key(0), q0, params, task, 0.75, follower, cfg)
         run = min(_time(T.simulate_jit, jax.random.key(i), q0, params, task, 0.75, follower, cfg)
-                  for i in (1, 2))
+                  for i in range(1, args.repeats + 1))
         rates[name] = args.seconds / run
         line = f"{labels[name]:44s} {first - run:9.1f} {run:7.2f} {rates[name]:11.2f}"
         lines.append(line)
