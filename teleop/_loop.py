@@ -557,13 +557,18 @@ class _Constant:
     are constants of the program rather than inputs.
 
     MJX runs faster on a model it is compiled with: one bare ``mjx.step`` of the LWR-4 took
-    0.036 ms with the model a constant and 0.28 ms with it an input (2026-12-19, load 13), and
-    the loop without the ergonomic system ran 1.2 to 1.6 times faster (``benchmarks/README.md``,
-    "Teleoperation loop"). The runs are the same to the bit (``tests/
-    test_teleop_simulate_jit_bakes_the_follower_in_without_changing_the_run.py``; the MJX
-    follower's in the benchmarks' page). Two followers of equal structure and equal values
-    (every leaf's bytes) are the same static argument, so a second ``mjx_follower()`` reuses the
-    compiled loop; other values compile another.
+    0.036 ms with the model a constant and 0.28 ms with it an input (2026-12-19, load 13);
+    ``benchmarks/README.md`` ("Teleoperation loop") has what it gives the whole loop. The
+    runs are not the same to the bit: XLA folds what depends on the model alone at compile
+    time, which rounds differently in the last place (1e-14 in the follower's joints), and the
+    closed loop carries that on (10 s of the benchmark's scenario: the person's posture within
+    3e-10 rad with the gradient suggestion, 2e-14 rad with CEM and without a suggestion; every
+    goal reached at the same step, every suggestion's feasibility the same). With the ideal
+    follower (the tests' frozen run) nothing changes
+    (``tests/test_teleop_simulate_jit_bakes_the_follower_in_without_changing_the_run.py``).
+    Two followers of equal structure and equal values (every leaf's bytes) are the same static
+    argument, so a second ``mjx_follower()`` reuses the compiled loop; other values compile
+    another.
     """
 
     __slots__ = ("follower", "_key")

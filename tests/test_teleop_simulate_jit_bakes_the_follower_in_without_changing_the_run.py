@@ -1,9 +1,10 @@
 """``teleop.simulate_jit`` compiles the follower's model into the program as constants (a static
-argument compared by value, ``teleop._loop._Constant``): its run is bit-identical to the same
-program with the follower an input (how ``simulate_jit`` compiled it before), a second follower
-with the same values reuses the compiled program, and one with other values is another
-program. (The MJX follower's runs are compared the same way in ``benchmarks/README.md``,
-"Teleoperation loop": too slow to compile here.)"""
+argument compared by value, ``teleop._loop._Constant``): with the ideal follower its run is
+bit-identical to the same program with the follower an input (how ``simulate_jit`` compiled it
+before), a second follower with the same values reuses the compiled program, and one with other
+values is another program. (With the MJX follower the runs agree to rounding, not to the bit:
+``benchmarks/teleop_loop_runs.py`` compares them, ``results/teleop/
+bench_teleop_loop_same_runs.txt``; its programs take minutes to compile, too long for here.)"""
 
 from __future__ import annotations
 
