@@ -42,7 +42,6 @@ compiled program.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 from collections.abc import Callable
 
 import jax
@@ -552,73 +551,25 @@ def rula_series(q, params, task: D.TaskParams | None = None) -> np.ndarray:
     return np.asarray(D.score_joints(jnp.asarray(q), params, task).grand)
 
 
-class _Constant:
-    """A follower held as a static argument of the compiled loop, so that its model's arrays
-    are constants of the program rather than inputs.
-
-    MJX runs faster on a model it is compiled with: one bare ``mjx.step`` of the LWR-4 took
-    0.036 ms with the model a constant and 0.28 ms with it an input (2026-12-19, load 13);
-    ``benchmarks/README.md`` ("Teleoperation loop") has what it gives the whole loop. The
-    runs are not the same to the bit: XLA folds what depends on the model alone at compile
-    time, which rounds differently in the last place (1e-14 in the follower's joints), and the
-    closed loop carries that on (10 s of the benchmark's scenario: the person's posture within
-    3e-10 rad with the gradient suggestion, 2e-14 rad with CEM and without a suggestion; every
-    goal reached at the same step, every suggestion's feasibility the same). With the ideal
-    follower (the tests' frozen run) nothing changes
-    (``tests/test_teleop_simulate_jit_bakes_the_follower_in_without_changing_the_run.py``).
-    Two followers of equal structure and equal values (every leaf's bytes) are the same static
-    argument, so a second ``mjx_follower()`` reuses the compiled loop; other values compile
-    another.
-    """
-
-    __slots__ = ("follower", "_key")
-
-    def __init__(self, follower: Follower):
-        leaves, treedef = jax.tree.flatten(follower)
-        digest = hashlib.sha256()
-        for leaf in leaves:
-            a = np.asarray(leaf)
-            digest.update(f"{a.dtype.str}{a.shape}".encode())
-            digest.update(np.ascontiguousarray(a).tobytes())
-        self.follower = follower
-        self._key = (treedef, digest.digest())
-
-    def __hash__(self):
-        return hash(self._key)
-
-    def __eq__(self, other):
-        return isinstance(other, _Constant) and self._key == other._key
-
-
-def _simulate_constant(key, q0, params, task, alpha, follower, config, follower_start):
-    return simulate(key, q0, params, task, alpha, follower.follower, config, follower_start)
-
-
 def _batched(key, q0, params, task, alpha, follower, config, follower_start):
-    one = lambda k, q, p, t, a, s: simulate(k, q, p, t, a, follower.follower,  # noqa: E731
-                                            config, s)
-    return jax.vmap(one)(key, q0, params, task, alpha, follower_start)
+    return jax.vmap(simulate, in_axes=(0, 0, 0, 0, 0, None, None, 0))(
+        key, q0, params, task, alpha, follower, config, follower_start)
 
 
 # MJX's kernels run over a hundredfold slower under the CPU fusion emitters of jaxlib < 0.11, and
 # the lock-on IK compiles faster without them (estimation._xla): a whole-program option.
-_simulate_jit = jax.jit(_simulate_constant, static_argnums=5,
-                        compiler_options=no_fusion_emitters())
-_simulate_batch = jax.jit(_batched, static_argnums=5, compiler_options=no_fusion_emitters())
+_simulate_jit = jax.jit(simulate, compiler_options=no_fusion_emitters())
+_simulate_batch = jax.jit(_batched, compiler_options=no_fusion_emitters())
 
 
 def simulate_jit(key, q0, params, task, alpha, follower, config=None,
                  follower_start=None) -> TeleopRun:
     """:func:`simulate` compiled as one program with the CPU options MJX needs (the same
-    arguments; a new ``config`` structure compiles again). The follower is compiled into the
-    program (its model's arrays are constants, ``_Constant``): a follower with other values
-    (another model, other controller gains) compiles again, one with the same values does
-    not."""
+    arguments; a new ``config`` or ``follower`` structure compiles again)."""
     config = LoopConfig() if config is None else config
     _check_rates(config)
     _check_start(q0, alpha, batched=False)
-    return _simulate_jit(key, q0, params, task, alpha, _Constant(follower), config,
-                         follower_start)
+    return _simulate_jit(key, q0, params, task, alpha, follower, config, follower_start)
 
 
 def simulate_batch(key, q0, params, task, alpha, follower, config=None,
@@ -628,9 +579,8 @@ def simulate_batch(key, q0, params, task, alpha, follower, config=None,
     ``alpha`` (n,), and ``follower_start`` (leaves with a leading n, or None), with one
     ``follower`` and ``config``. Returns a :class:`TeleopRun` whose every field has a leading
     n. ``config``'s numbers are traced: a batch with other numbers (e.g. ``max_pauses`` 0 or
-    3) reuses the program. The follower is compiled into it as in :func:`simulate_jit`."""
+    3) reuses the program."""
     config = LoopConfig() if config is None else config
     _check_rates(config)
     _check_start(q0, alpha, batched=True)
-    return _simulate_batch(key, q0, params, task, alpha, _Constant(follower), config,
-                           follower_start)
+    return _simulate_batch(key, q0, params, task, alpha, follower, config, follower_start)
