@@ -7,8 +7,8 @@ loop (``estimation._xla.no_fusion_emitters``), in float64 as the loop runs:
 
 - the streaming particle filter's step (``estimation.filter_step``, 100 Hz),
 - the MJX follower's control step (``Follower.step``, 10 physics substeps, 100 Hz) and its
-  tool pose (``Follower.tool_pose``, read after each step), the model a constant of the
-  program as in ``teleop.simulate_jit``,
+  tool pose (``Follower.tool_pose``, read after each step); the model is closed over, a
+  constant of this program (``teleop.simulate_jit`` takes it as an input),
 - the leader reading and the coupling's command (100 Hz),
 - the person's MPC re-plan (``teleop.mpc_plan``, 10 Hz),
 - the gradient suggestion and the CEM suggestion (10 Hz).
