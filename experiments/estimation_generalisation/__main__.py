@@ -1,0 +1,51 @@
+"""``python -m experiments.estimation_generalisation [--quick] [--stage tune|held-out|all]``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .run import held_out, tune
+from .sources import SOURCES
+
+OUT = Path(__file__).resolve().parents[2] / "results" / "estimation_generalisation"
+
+
+def main(argv=None) -> int:
+    """The tuning stage (every candidate, the choice), the held-out stage, or both."""
+    ap = argparse.ArgumentParser(prog="python -m experiments.estimation_generalisation")
+    ap.add_argument("--quick", action="store_true",
+                    help="1 trial per source (2 ADL001 trials, 1 height), 100 steps, "
+                         "200 particles")
+    ap.add_argument("--stage", choices=("tune", "held-out", "all"), default="all")
+    ap.add_argument("--sources", nargs="+", choices=SOURCES, default=list(SOURCES))
+    ap.add_argument("--particles", type=int, default=2000)
+    ap.add_argument("--data", type=Path, default=None,
+                    help="UE_ADL folder (default: $DULA_DATA_DIR or the download cache)")
+    ap.add_argument("--out", type=Path, default=OUT)
+    args = ap.parse_args(argv)
+    if args.particles < 1:
+        raise ValueError(f"--particles must be at least 1, got {args.particles}")
+    from ..common.cache import use_compilation_cache
+
+    use_compilation_cache()
+    kw = dict(quick=args.quick, sources=tuple(args.sources), n_particles=args.particles,
+              data=args.data)
+    if args.stage in ("tune", "all"):
+        tune(args.out, **kw)
+        print((args.out / "tuning.md").read_text().split("\n## ")[0])
+    if args.stage in ("held-out", "all"):
+        held_out(args.out, **kw)
+        print((args.out / "held_out.md").read_text().split("\n## ")[0])
+    return 0
+
+
+if __name__ == "__main__":
+    from ..common.data import DataUnavailable
+
+    try:
+        sys.exit(main())
+    except (ValueError, OSError, DataUnavailable) as exc:
+        print(f"estimation_generalisation: error: {exc}", file=sys.stderr)
+        sys.exit(1)
