@@ -16,8 +16,8 @@ def main(argv=None) -> int:
     """The tuning stage (every candidate, the choice), the held-out stage, or both."""
     ap = argparse.ArgumentParser(prog="python -m experiments.estimation_generalisation")
     ap.add_argument("--quick", action="store_true",
-                    help="1 trial per source (2 ADL001 trials, 1 height), 100 steps, "
-                         "200 particles")
+                    help="1 trial per source (2 ADL001 trials, 1 height), 200 steps, "
+                         "1000 particles")
     ap.add_argument("--stage", choices=("tune", "held-out", "all"), default="all")
     ap.add_argument("--sources", nargs="+", choices=SOURCES, default=list(SOURCES))
     ap.add_argument("--particles", type=int, default=2000)

@@ -18,8 +18,10 @@ what the hand leaves open:
   around a population mean), heights uniform in 1.50-1.95 m, and every move has its own
   duration and dwell.
 
-Every draw comes from the ``jax.random`` key given; a trial is ``N_STEPS`` steps at 100 Hz
-(10 s, as today's generator), so both sources share one compiled filter.
+Every draw comes from the ``jax.random`` key given (through a NumPy generator seeded with the
+key's data and a fixed stream number, ``_generator``: the draws are a few hundred numbers, and
+NumPy draws them without compiling anything); a trial is ``N_STEPS`` steps at 100 Hz (10 s, as
+today's generator), so both sources share one compiled filter.
 """
 
 from __future__ import annotations
@@ -52,6 +54,11 @@ _MARGIN = math.radians(2.0)
 _BATCH = 256  # candidate postures drawn per try
 
 
+def _generator(key, stream: int) -> np.random.Generator:
+    """A NumPy generator determined by ``key`` (a ``jax.random`` key) and ``stream``."""
+    return np.random.default_rng([*np.asarray(jax.random.key_data(key)).tolist(), stream])
+
+
 @dataclasses.dataclass(frozen=True)
 class Reacher:
     """One simulated person of this generator: stature and habitual posture (rad, (10,))."""
@@ -69,9 +76,9 @@ def make_reachers(key, n: int = 8) -> list[Reacher]:
     """``n`` people: heights uniform in 1.50-1.95 m, habits uniform in the habit box."""
     if not (isinstance(n, int) and n >= 1):
         raise ValueError(f"n must be a positive int, got {n!r}")
-    k_h, k_p = jax.random.split(key)
-    heights = np.asarray(jax.random.uniform(k_h, (n,), minval=1.50, maxval=1.95))
-    u = np.asarray(jax.random.uniform(k_p, (n, 10)))
+    rng = _generator(key, 0)
+    heights = rng.uniform(1.50, 1.95, size=n)
+    u = rng.uniform(size=(n, 10))
     habits = HABIT_LOW + u * (HABIT_HIGH - HABIT_LOW)
     return [Reacher(name=f"R{i + 1}", height=float(heights[i]), habit=habits[i])
             for i in range(n)]
@@ -82,11 +89,11 @@ def _accept(q, params):
     """Which candidate postures (batch, 10) are usable via postures: inside the limits with the
     margin, valid, grip in ``WORKSPACE``."""
     lo, hi = joint_limits(params)
-    inside = jnp.all((q >= lo + _MARGIN) & (q <= hi - _MARGIN), axis=1)
+    inside = jnp.all((q >= (lo + _MARGIN)[None]) & (q <= (hi - _MARGIN)[None]), axis=1)
     valid = jax.vmap(lambda x: is_valid(x, params))(q)
     grip = jax.vmap(lambda x: grip_position(x, params))(q)
     box = jnp.asarray(WORKSPACE, q.dtype)
-    in_box = jnp.all((grip >= box[0]) & (grip <= box[1]), axis=1)
+    in_box = jnp.all((grip >= box[:1]) & (grip <= box[1:]), axis=1)
     return inside & valid & in_box
 
 
@@ -95,12 +102,12 @@ def via_postures(key, person: Reacher, n: int, max_tries: int = 40) -> np.ndarra
     habit (module docstring). Raises ``ValueError`` when ``max_tries`` batches give fewer."""
     params = person.params
     dtype = jnp.asarray(params.upper_arm).dtype
+    rng = _generator(key, 1)
     found = []
-    for t in range(max_tries):
-        eps = jax.random.normal(jax.random.fold_in(key, t), (_BATCH, 10), dtype)
-        cand = jnp.asarray(person.habit, dtype) + eps * jnp.asarray(VIA_SPREAD, dtype)
-        ok = np.asarray(_accept(cand, params))
-        found.extend(np.asarray(cand)[ok])
+    for _ in range(max_tries):
+        cand = person.habit[None] + rng.normal(size=(_BATCH, 10)) * VIA_SPREAD[None]
+        ok = np.asarray(_accept(jnp.asarray(cand, dtype), params))
+        found.extend(cand[ok])
         if len(found) >= n:
             return np.stack(found[:n])
     raise ValueError(f"{person.name}: only {len(found)} of {n} via postures found in "
@@ -119,13 +126,12 @@ def joint_path(key, person: Reacher) -> tuple[np.ndarray, np.ndarray]:
     uniform in ``MOVE_S``) to each next via posture, each followed by a dwell (uniform in
     ``DWELL_S``), until ``N_STEPS`` steps are filled.
     """
-    k_time, k_via = jax.random.split(key)
     duration = N_STEPS * DT
     n_moves = int(math.ceil((duration - HOLD) / (MOVE_S[0] + DWELL_S[0])))
-    times = np.asarray(jax.random.uniform(k_time, (n_moves, 2)))
+    times = _generator(key, 2).uniform(size=(n_moves, 2))
     moves = MOVE_S[0] + times[:, 0] * (MOVE_S[1] - MOVE_S[0])
     dwells = DWELL_S[0] + times[:, 1] * (DWELL_S[1] - DWELL_S[0])
-    via = via_postures(k_via, person, n_moves + 1)
+    via = via_postures(key, person, n_moves + 1)
     t = np.arange(N_STEPS) * DT
     q = np.repeat(via[:1], N_STEPS, axis=0)
     qdot = np.zeros((N_STEPS, 10))

@@ -54,7 +54,10 @@ CHOICE_RULE = ("of the candidates whose upper quartile is under 15 deg on every 
                "the one with the lowest worst-source median (none qualifying: the lowest "
                "worst-source median)")
 KEY_SEED = {"tuning": 11, "held_out": 10}  # the filters' keys, the same for every candidate
-QUICK = {"trials": 1, "adl_codes": 2, "heights": HEIGHTS[1:2], "steps": 100, "particles": 200}
+# The quick run: 1 trial per source (2 ADL001 trials to learn from), 200 steps and 1000
+# particles, the shapes of tests/test_lock_on_grip_within_5mm_after_0_2s.py, so that a test run
+# compiles the filter once for both.
+QUICK = {"trials": 1, "adl_codes": 2, "heights": HEIGHTS[1:2], "steps": 200, "particles": 1000}
 
 
 def evaluate(config_for: Callable[[Trial], ParticleFilterConfig], trials: list[Trial], key,
