@@ -4,7 +4,8 @@ Replay: the 100 Hz trajectory passes through every 25 Hz reference posture, and 
 observation at it is the hand pose forward kinematics gives on the new body (checked against
 ``kinematics.hand_pose`` per posture, and the twist against finite differences of the pose).
 Reaches: inside the joint limits and the shoulder validity, the via postures' grips in the
-workspace box, the velocities the derivative of the postures, and the same key the same trial.
+workspace box, the velocities the derivative of the postures, and the same key the same trial
+(the observations of a trial are the chain's, ``simulate_observations``, as in the replay).
 """
 
 from __future__ import annotations
@@ -61,22 +62,24 @@ def test_reach_trials_stay_valid_and_are_reproducible_from_their_key():
     person = people[0]
     params = person.params
     key = jax.random.key(7)
-    q, qdot, obs = reaches.simulate_reach_trial(key, person)
-    q2, _, obs2 = reaches.simulate_reach_trial(key, person)
+    q, qdot = reaches.joint_path(key, person)
+    q2, qdot2 = reaches.joint_path(key, person)
     assert_close(q2, q, atol=0.0)
-    assert_close(obs2.position, obs.position, atol=0.0)
-    other, _, _ = reaches.simulate_reach_trial(jax.random.key(8), person)
+    assert_close(qdot2, qdot, atol=0.0)
+    other, _ = reaches.joint_path(jax.random.key(8), person)
     assert np.max(np.abs(other - q)) > 0.1
     assert q.shape == qdot.shape == (N_STEPS, 10)
     lo, hi = (np.asarray(b) for b in joint_limits(params))
     assert np.all((q >= lo) & (q <= hi))
-    assert np.all(np.asarray(jax.jit(jax.vmap(is_valid, in_axes=(0, None)))(jnp.asarray(q), params)))
+    valid = jax.jit(jax.vmap(is_valid, in_axes=(0, None)))(jnp.asarray(q), params)
+    assert np.all(np.asarray(valid))
     # Static at the start, then moving: the velocities are the postures' derivative.
     hold = int(reaches.HOLD / DT)
     assert np.all(qdot[:hold] == 0.0) and np.ptp(q[:hold], axis=0).max() == 0.0
     assert_close(qdot[1:-1], (q[2:] - q[:-2]) / (2 * DT), atol=0.02)
     via = reaches.via_postures(jax.random.key(1), person, 5)
-    grips = np.asarray(jax.jit(jax.vmap(grip_position, in_axes=(0, None)))(jnp.asarray(via), params))
+    grips = np.asarray(jax.jit(jax.vmap(grip_position, in_axes=(0, None)))(jnp.asarray(via),
+                                                                           params))
     assert np.all((grips >= reaches.WORKSPACE[0]) & (grips <= reaches.WORKSPACE[1]))
     with pytest.raises(ValueError, match="n must be"):
         reaches.make_reachers(key, n=0)

@@ -19,7 +19,7 @@ from experiments.estimation_generalisation.rest_model import (
     stationary_std,
 )
 
-K = np.array([100.0, 100.0, 25.0, 4.0, 4.0, 4.0, 4.0, 1.0, 1.0, 0.5])
+K = np.array([100.0, 100.0, 25.0, 4.0, 4.0, 4.0, 4.0, 2.0, 1.0, 1.0])
 C = 2.0 * np.sqrt(K)
 
 
@@ -28,18 +28,19 @@ def test_stationary_spread_matches_the_prediction_steps_covariance_and_a_simulat
     want = stationary_std(K, C, a, s, dt)
     # The covariance of x = [q - rest, qdot] carried through the step until it stops changing.
     p = np.zeros((10, 2, 2))
-    a_mat = np.stack([np.array([[1.0, dt], [-dt * k, 1.0 - dt * c]]) for k, c in zip(K, C)])
+    a_mat = np.stack([np.array([[1.0, dt], [-dt * k, 1.0 - dt * c]])
+                      for k, c in zip(K, C, strict=True)])
     noise = np.stack([np.diag([s**2, (dt * a) ** 2])] * 10)
     for _ in range(4000):
         p = a_mat @ p @ np.swapaxes(a_mat, 1, 2) + noise
     assert_close(np.sqrt(p[:, 0, 0]), want, atol=0.0, rtol=1e-8)
-    # The step itself, simulated: 1000 chains over 20 s (14 time constants of the softest
-    # joint); the sd's sampling error is about 2.2%.
-    q, v = np.zeros((1000, 10)), np.zeros((1000, 10))
-    for _ in range(2000):
+    # The step itself, simulated: 500 chains over 10 s (10 time constants of the softest
+    # joint); the sd's sampling error is about 3.2%.
+    q, v = np.zeros((500, 10)), np.zeros((500, 10))
+    for _ in range(1000):
         q, v = (q + dt * v + s * rng.normal(size=q.shape),
                 v - dt * (K * q + C * v) + dt * a * rng.normal(size=q.shape))
-    assert_close(np.std(q, axis=0), want, atol=0.0, rtol=0.1)
+    assert_close(np.std(q, axis=0), want, atol=0.0, rtol=0.15)
 
 
 def test_stationary_spread_tends_to_the_continuous_oscillators():

@@ -1,0 +1,54 @@
+"""The generalisation study's ``--quick`` path on one source: it tunes, fixes, and reports.
+
+The ADL001 reference postures the candidates learn from are stood in for by reach-generator
+postures (no recordings needed); the filter's shapes are those of the lock-on test, so the run
+adds no compilation to the suite.
+"""
+
+from __future__ import annotations
+
+import json
+
+import jax
+import pytest
+
+from experiments.estimation_generalisation import reaches, run
+from experiments.estimation_generalisation.__main__ import main
+from experiments.estimation_generalisation.candidates import candidate_names
+
+
+def _fake_fits(folder, pid, codes=(), progress=None):
+    person = reaches.make_reachers(jax.random.key(0), n=1)[0]
+    return {c: reaches.joint_path(jax.random.key(i), person)[0][::4]
+            for i, c in enumerate(codes)}
+
+
+def test_quick_run_chooses_before_the_held_out_run_and_writes_both(tmp_path, monkeypatch):
+    monkeypatch.setattr(run, "reference_postures", _fake_fits)
+    monkeypatch.setattr(run, "ue_adl_dir", lambda data, participants: tmp_path)
+    args = ["--quick", "--sources", "reaches", "--out", str(tmp_path)]
+    with pytest.raises(ValueError, match="tuning stage first"):
+        main([*args, "--stage", "held-out"])
+    assert main(args) == 0
+    tuning = json.loads((tmp_path / "tuning.json").read_text())
+    chosen = json.loads((tmp_path / "chosen.json").read_text())
+    held = json.loads((tmp_path / "held_out.json").read_text())
+    assert list(tuning["summary"]) == list(candidate_names())
+    assert chosen["chosen"] == run.choose(tuning["summary"])
+    assert list(held["summary"]) == list(dict.fromkeys(("working", chosen["chosen"])))
+    assert held["chosen"] == chosen
+    rec = held["summary"]["working"]["reaches"]
+    assert rec["trials"] == 1 and rec["frames"] == run.QUICK["steps"]
+    assert 0.0 <= rec["overall"]["median_deg"] <= rec["overall"]["upper_quartile_deg"]
+    for name in ("tuning.md", "held_out.md", "tuning_deviations.png", "held_out_deviations.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert "held-out sets" in (tmp_path / "held_out.md").read_text()
+
+
+def test_choice_takes_the_lowest_worst_source_median_under_the_quartile_goal():
+    rec = lambda m, q: {"overall": {"median_deg": m, "upper_quartile_deg": q}}
+    summary = {"a": {"s": rec(3.0, 16.0), "t": rec(3.0, 9.0)},   # misses the quartile goal
+               "b": {"s": rec(4.0, 9.0), "t": rec(6.0, 12.0)},
+               "c": {"s": rec(5.0, 9.0), "t": rec(5.5, 12.0)}}
+    assert run.choose(summary) == "c"
+    assert run.choose({"a": summary["a"]}) == "a"  # nobody qualifies: the lowest worst median
