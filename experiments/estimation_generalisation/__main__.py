@@ -19,6 +19,8 @@ def main(argv=None) -> int:
                     help="1 trial per source (2 ADL001 trials, 1 height), 200 steps, "
                          "1000 particles")
     ap.add_argument("--stage", choices=("tune", "held-out", "all"), default="all")
+    ap.add_argument("--null-space", action="store_true",
+                    help="only the null-space reference on the tuning sets -> null_space.md")
     ap.add_argument("--sources", nargs="+", choices=SOURCES, default=list(SOURCES))
     ap.add_argument("--particles", type=int, default=2000)
     ap.add_argument("--data", type=Path, default=None,
@@ -32,6 +34,14 @@ def main(argv=None) -> int:
     use_compilation_cache()
     kw = dict(quick=args.quick, sources=tuple(args.sources), n_particles=args.particles,
               data=args.data)
+    if args.null_space:
+        from .null_space import null_space_floor
+        from .run import _trials
+
+        trials = _trials("tuning", tuple(args.sources), args.quick, args.data)[0]
+        null_space_floor(args.out, trials)
+        print((args.out / "null_space.md").read_text())
+        return 0
     if args.stage in ("tune", "all"):
         tune(args.out, **kw)
         print((args.out / "tuning.md").read_text().split("\n## ")[0])
