@@ -23,6 +23,7 @@ def _fake_fits(folder, pid, codes=(), progress=None):
             for i, c in enumerate(codes)}
 
 
+@pytest.mark.slow
 def test_quick_run_chooses_before_the_held_out_run_and_writes_both(tmp_path, monkeypatch):
     monkeypatch.setattr(run, "reference_postures", _fake_fits)
     monkeypatch.setattr(run, "ue_adl_dir", lambda data, participants: tmp_path)
