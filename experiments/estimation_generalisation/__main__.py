@@ -36,9 +36,9 @@ def main(argv=None) -> int:
               data=args.data)
     if args.null_space:
         from .null_space import null_space_floor
-        from .run import _trials
+        from .run import split_trials
 
-        trials = _trials("tuning", tuple(args.sources), args.quick, args.data)[0]
+        trials = split_trials("tuning", tuple(args.sources), args.quick, args.data)[0]
         null_space_floor(args.out, trials)
         print((args.out / "null_space.md").read_text())
         return 0

@@ -115,7 +115,7 @@ def _motion_record(motion: LearnedMotion, configs: dict) -> dict:
                 "n_particles": c.n_particles} for n, c in configs.items()}}
 
 
-def _trials(split: str, sources, quick: bool, data) -> tuple[dict, dict, LearnedMotion, dict]:
+def split_trials(split: str, sources, quick: bool, data) -> tuple[dict, dict, LearnedMotion, dict]:
     """The split's trials per source, and the motion learned from ADL001 (all, leave-one-out)."""
     lim = QUICK["trials"] if quick else None
     codes = TRIALS[: QUICK["adl_codes"]] if quick else TRIALS
@@ -150,7 +150,7 @@ def run_split(split: str, names: tuple[str, ...], out: Path, *, quick: bool = Fa
     n_particles = QUICK["particles"] if quick else n_particles
     steps = QUICK["steps"] if quick else None
     load0, t0 = os.getloadavg()[0], time.perf_counter()
-    trials, sizes, motion, loo = _trials(split, sources, quick, data)
+    trials, sizes, motion, loo = split_trials(split, sources, quick, data)
     every = candidates(motion, n_particles)
     per_group = {g: candidates(m, n_particles) for g, m in loo.items()}
     record = {"split": split, "quick": quick, "n_particles": n_particles, "steps": steps,
