@@ -13,7 +13,7 @@ import jax
 import pytest
 
 from experiments.estimation_generalisation import reaches, run
-from experiments.estimation_generalisation.__main__ import main
+from experiments.estimation_generalisation.__main__ import main, run_cli
 from experiments.estimation_generalisation.candidates import candidate_names
 
 
@@ -53,3 +53,11 @@ def test_choice_takes_the_lowest_worst_source_median_under_the_quartile_goal():
                "c": {"s": rec(5.0, 9.0), "t": rec(5.5, 12.0)}}
     assert run.choose(summary) == "c"
     assert run.choose({"a": summary["a"]}) == "a"  # nobody qualifies: the lowest worst median
+
+
+def test_missing_recordings_exit_with_status_2_and_one_line(tmp_path, capsys):
+    assert run_cli(["--quick", "--data", str(tmp_path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--data folder" in err[0] and "ADL001, ADL001" not in err[0]
+    assert not (tmp_path / "out").exists()
+    assert run_cli(["--particles", "0"]) == 1

@@ -13,6 +13,8 @@ from dula_jax.cli import reproduce as R
 RESULTS = {
     "estimation_study": {"summary": {"particle_filter_rest": {"overall": {
         "median_deg": 4.8, "upper_quartile_deg": 8.5}}}},
+    "estimation_generalisation": {"chosen": {"chosen": "working"}, "summary": {"working": {
+        "reaches": {"overall": {"median_deg": 6.9, "upper_quartile_deg": 12.7}}}}},
     "teleop_study": {"paper_claims": [{"claim": "correction lowers RULA", "paper": "lower",
                                        "ours": "3.10 -> 2.20"}]},
 }
@@ -42,6 +44,8 @@ def test_report_lists_every_study_and_the_paper_numbers(tmp_path, monkeypatch, c
     for name, _, _ in R.STUDIES:
         assert f"| {name} |" in report
     assert "failed (exit 1): posture_study: error: something broke" in report
+    assert "reaches (held out, the defaults a user gets)" in report
+    assert "6.9 deg / 12.7 deg" in report
     assert "4.8 deg / 8.5 deg" in report and "3.10 -> 2.20" in report
     assert "![figure](teleop_study/figure.png)" in report
     assert "headline" in report and "left out" not in report

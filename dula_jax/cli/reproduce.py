@@ -30,6 +30,8 @@ DESCRIPTION = "Run every study of the project and write REPORT.md beside their r
 STUDIES = (
     ("estimation_study", "the particle filter against IK on simulated participants", False),
     ("estimation_mocap", "the estimators against motion capture (UE_ADL)", True),
+    ("estimation_generalisation",
+     "the filter's defaults on motion and bodies it was not tuned on", True),
     ("posture_study", "the three posture problems on synthetic and UE_ADL trials", False),
     ("teleop_study", "postural correction in the simulated teleoperation", False),
 )
@@ -116,7 +118,7 @@ def _run_teeing_stderr(cmd, cwd, env) -> tuple[int, str]:
 
 
 def _load(folder: Path) -> dict | None:
-    for name in ("results.json", "quick_results.json"):
+    for name in ("results.json", "quick_results.json", "held_out.json"):
         path = folder / name
         if path.is_file():
             try:
@@ -153,6 +155,13 @@ def paper_rows(out: Path) -> list[tuple[str, str, str]]:
         rows.append((f"posture estimation, UE_ADL {p} (held out)", "< 5 / < 15 deg",
                      f"{_deg(_get(st, 'median_deg'))} / {_deg(_get(st, 'upper_quartile_deg'))}"
                      if st else "n/a"))
+    gen = _load(out / "estimation_generalisation")
+    chosen = _get(gen, "chosen", "chosen")
+    for source, st in (_get(gen, "summary", chosen) or {}).items():
+        o = st["overall"]
+        rows.append((f"posture estimation, {source} (held out, the defaults a user gets)",
+                     "< 5 / < 15 deg (the paper's goal on its own data)",
+                     f"{_deg(o['median_deg'])} / {_deg(o['upper_quartile_deg'])}"))
     posture = _load(out / "posture_study")
     syn = _get(posture, "summary", "synthetic")
     if syn:
@@ -181,7 +190,7 @@ def markdown(records: list[dict], out: Path, quick: bool) -> str:
     for r in records:
         folder: Path = r["folder"]
         lines += ["", f"## {r['name']}", "", f"{r['what']}: {r['status']}.", ""]
-        md = next((folder / n for n in ("results.md", "quick_results.md")
+        md = next((folder / n for n in ("results.md", "quick_results.md", "held_out.md")
                    if (folder / n).is_file()), None)
         if md is not None:
             head = md.read_text().split("\n## Trials")[0].strip().splitlines()

@@ -65,6 +65,7 @@ def ue_adl_dir(data: str | os.PathLike | None = None,
         DataUnavailable: the folder given lacks files, or nothing is found and the download
             failed (or was not allowed); the message names ``DULA_DATA_DIR``.
     """
+    participants = tuple(dict.fromkeys(participants))
     unknown = set(participants) - set(UE_ADL_PARTICIPANTS)
     if unknown:
         raise ValueError(

@@ -51,11 +51,20 @@ def main(argv=None) -> int:
     return 0
 
 
-if __name__ == "__main__":
+def run_cli(argv=None) -> int:
+    """:func:`main` with its errors as one line on stderr: missing recordings exit with status 2
+    (``dula reproduce`` then reports the study as skipped), other bad input with status 1."""
     from ..common.data import DataUnavailable
 
     try:
-        sys.exit(main())
-    except (ValueError, OSError, DataUnavailable) as exc:
+        return main(argv)
+    except DataUnavailable as exc:
         print(f"estimation_generalisation: error: {exc}", file=sys.stderr)
-        sys.exit(1)
+        return 2
+    except (ValueError, OSError) as exc:
+        print(f"estimation_generalisation: error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(run_cli())
