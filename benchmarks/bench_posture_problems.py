@@ -6,16 +6,18 @@ postures. Prints, best of a few runs after one compile, the seconds of
 
 - the baseline: one replay of the task (``optimize.replay``, jitted), and the same replay as a
   naive Python loop over a jitted step;
-- ``optimize.optimize_initial_posture`` (L-BFGS through the replay on DULA) and
-  ``optimize.optimize_initial_posture_cem`` (CEM on exact RULA), each searching on the
-  full-rate replay (the earlier settings; still the gradient solver's default) and on the coarse
-  replay at 10 dt (``coarse_steps_cem`` / ``coarse_steps_gradient``; CEM's default);
+- ``optimize.optimize_initial_posture`` (L-BFGS through the replay on DULA): with the zoom line
+  search at full rate (the earlier default), and the backtracking one at full rate and on the
+  coarse replay (``coarse_steps_gradient``: the default's, and those of ``--gradient-coarse``);
+- ``optimize.optimize_initial_posture_cem`` (CEM on exact RULA) on the full-rate replay (the
+  earlier default) and at 10 dt (``coarse_steps_cem``, the default);
 
 each also as a multiple of one replay, with the quality of each answer at full rate (summed
 exact RULA of the replay, summed and largest twist error over epsilon, feasibility), how far
 the coarse replay is from the full-rate one, and the 1-minute load average (the machine is
 shared). Goal: Eq. 6 within 1 s after compile.
-Run: ``.venv/bin/python benchmarks/bench_posture_problems.py [--repeats 3]``.
+``--tasks circle,line_x,blocks,line_y`` adds the answers' quality on more tasks (the same
+compiled solvers). Run: ``.venv/bin/python benchmarks/bench_posture_problems.py [--repeats 3]``.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import argparse
 import os
 import platform
 import sys
+import time
 from pathlib import Path
 
 import jax
@@ -42,18 +45,35 @@ from experiments.estimation_study.synthetic_motion import (  # noqa: E402
 )
 from optimize._replay import coarse_replay, coarsen, replay_step  # noqa: E402
 
+TASKS = {"circle": 0, "line_x": 1, "blocks": 2, "line_y": 3}  # task: participant (seed 0)
+
+
+def _task(name: str, seed: int = 0):
+    person = make_participants(seed)[TASKS[name]]
+    q, _, _ = simulate_trial(person, name, seed=seed * 1000 + TASKS[name])
+    params = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), person.params)
+    q = jnp.asarray(q, jnp.float32)
+    return q[0], O.chain_twists(q, DT, params), params
+
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--tasks", default="circle",
+                    help=f"comma-separated, from {', '.join(TASKS)} (the timing is the first "
+                         "task's; the others add answer quality, one compile serves all)")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="the synthetic study's cohort and trial seed (0: the posture study's "
+                         "own trials; choose settings on another)")
+    ap.add_argument("--gradient-coarse", default="",
+                    help="comma-separated coarse factors k of extra gradient rows (search at "
+                         "k dt)")
     args = ap.parse_args(argv)
-    person = make_participants(0)[0]
-    q, _, _ = simulate_trial(person, "circle", seed=0)
-    params = jax.tree_util.tree_map(lambda x: jnp.asarray(x, jnp.float32), person.params)
-    q = jnp.asarray(q, jnp.float32)
-    tw = O.chain_twists(q, DT, params)
+    names = [n.strip() for n in args.tasks.split(",") if n.strip()]
+    if not names or any(n not in TASKS for n in names):
+        ap.error(f"--tasks: choose from {', '.join(TASKS)}, got {args.tasks!r}")
+    q0, tw, params = _task(names[0], args.seed)
     dt = jnp.asarray(DT, jnp.float32)
-    q0 = q[0]
     dula = dula_jax.load_dula()
 
     rep = jax.jit(lambda x: O.replay(x, tw, dt, params).q)
@@ -69,23 +89,40 @@ def main(argv=None) -> int:
 
     new = O.InitialPostureConfig()
     k = new.coarse_steps_cem
-    old = O.InitialPostureConfig(coarse_steps_cem=1, coarse_steps_gradient=1)
-    coarse = O.InitialPostureConfig(coarse_steps_cem=k, coarse_steps_gradient=k)
+    configs = (
+        ("gradient", f"{new.n_steps_gradient} L-BFGS steps, zoom line search, full rate "
+                     "(earlier default)",
+         O.InitialPostureConfig(line_search="zoom", max_linesearch_steps=20)),
+        *(("gradient", f"{new.n_steps_gradient} L-BFGS steps, backtracking, "
+                       + (f"search at {c} x dt" if c > 1 else "full rate")
+                       + (" (default)" if c == new.coarse_steps_gradient else ""),
+           O.InitialPostureConfig(coarse_steps_gradient=c))
+          for c in sorted({1, new.coarse_steps_gradient}
+                          | {int(c) for c in args.gradient_coarse.split(",") if c.strip()})),
+        ("cem", f"CEM {new.cem.n_samples} x {new.cem.n_iters}, full-rate search "
+                "(earlier default)", O.InitialPostureConfig(coarse_steps_cem=1)),
+        ("cem", f"CEM {new.cem.n_samples} x {new.cem.n_iters}, search at {k} x dt (default)",
+         new),
+    )
     key = jax.random.key(0)
     t_rep = best_of(lambda: jax.block_until_ready(rep(q0)), args.repeats)
     t_loop = best_of(loop, 1)
     rows = []
-    for label, cfg in (("full-rate search", old), (f"search at {k} x dt", coarse)):
-        grad = jax.jit(lambda x, c=cfg: O.optimize_initial_posture(x, tw, dt, params,
-                                                                   lambda p: dula(p), c))
-        cem = jax.jit(lambda k, x, c=cfg: O.optimize_initial_posture_cem(k, x, tw, dt, params,
-                                                                         c))
-        t_grad = best_of(lambda f=grad: jax.block_until_ready(f(q0)), args.repeats)
-        t_cem = best_of(lambda f=cem: jax.block_until_ready(f(key, q0)), args.repeats)
-        rows.append((f"gradient, {cfg.n_steps_gradient} L-BFGS steps, {label}", t_grad,
-                     grad(q0), cfg))
-        rows.append((f"CEM {cfg.cem.n_samples} x {cfg.cem.n_iters}, {label}", t_cem,
-                     cem(key, q0), cfg))
+    for solver, what, c in configs:
+        if solver == "gradient":
+            fn = jax.jit(lambda x, t, p, c=c: O.optimize_initial_posture(
+                x, t, dt, p, lambda y: dula(y), c))
+        else:
+            fn = jax.jit(lambda x, t, p, c=c: O.optimize_initial_posture_cem(key, x, t, dt, p,
+                                                                            c))
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(q0, tw, params))
+        t_first = time.perf_counter() - t0
+        t = best_of(lambda f=fn: jax.block_until_ready(f(q0, tw, params)), args.repeats,
+                    warmup=False)
+        answers = [fn(*_task(n, args.seed)) if i else fn(q0, tw, params)
+                   for i, n in enumerate(names)]
+        rows.append((what, t, t_first - t, answers))
     # How close the coarse replay is: its postures against the full-rate ones at the same times.
     tw_c, _, dt_c = coarsen(tw, jnp.ones(tw.shape[0], bool), dt, k)
     q_f = O.replay(q0, tw, dt, params).q[::k]
@@ -94,28 +131,33 @@ def main(argv=None) -> int:
     load = os.getloadavg()[0]
     print(f"Eq. 6, {tw.shape[0]} steps ({tw.shape[0] * DT:.0f} s at {1 / DT:.0f} Hz), "
           f"float32, {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} CPUs, 1-min load average {load:.1f}")
-    print(f"{'what':52s} {'seconds':>9s} {'x replay':>9s}")
-    print(f"{'baseline: one replay (lax.scan, jit)':52s} {t_rep:9.3f} {1.0:9.1f}")
-    print(f"{'baseline: replay as a Python loop of steps':52s} {t_loop:9.3f} "
+          f"{os.cpu_count()} CPUs, 1-min load average {load:.1f}; timed on {names[0]}")
+    print(f"tasks of the synthetic study's seed {args.seed} (one participant each)")
+    print(f"{'what':72s} {'seconds':>8s} {'x replay':>9s} {'compile':>8s}")
+    print(f"{'baseline: one replay (lax.scan, jit)':72s} {t_rep:8.3f} {1.0:9.1f}")
+    print(f"{'baseline: replay as a Python loop of steps':72s} {t_loop:8.3f} "
           f"{t_loop / t_rep:9.1f}")
-    for what, t, _, _ in rows:
-        print(f"{what:52s} {t:9.3f} {t / t_rep:9.1f}")
+    for what, t, t_c, _ in rows:
+        print(f"{what:72s} {t:8.3f} {t / t_rep:9.1f} {t_c:8.1f}")
     eps = float(new.replay.epsilon)
-    print(f"quality at full rate (replay of the answer): summed exact RULA / summed e_t/eps / "
-          f"max e_t/eps / feasible; recorded start: "
-          f"{int(rows[0][2].rula_before.sum())}")
-    for what, _, r, _ in rows:
-        e = r.replay.twist_error / eps
-        print(f"  {what:50s} {int(r.rula_after.sum()):6d} {float(e.sum()):9.3f} "
-              f"{float(e.max()):7.3f} {bool(r.feasible)}")
+    print("quality at full rate (replay of the answer): summed exact RULA / summed e_t/eps / "
+          "max e_t/eps / feasible")
+    for i, name in enumerate(names):
+        print(f"  {name} (participant {TASKS[name]}), recorded start: "
+              f"{int(rows[0][3][i].rula_before.sum())}")
+        for what, _, _, answers in rows:
+            r = answers[i]
+            e = r.replay.twist_error / eps
+            print(f"    {what:70s} {int(r.rula_after.sum()):6d} {float(e.sum()):9.3f} "
+                  f"{float(e.max()):7.3f} {bool(r.feasible)}")
     print(f"coarse replay ({k} x dt) vs the full-rate one from the recorded start, largest "
           f"joint-angle gap: midpoint (the solvers') {gap_mid:.4f} rad, Euler {gap_euler:.4f} rad")
-    t_grad = rows[0][1] if new.coarse_steps_gradient == 1 else rows[2][1]
-    t_cem = rows[3][1] if new.coarse_steps_cem == k else rows[1][1]
+    t_grad = next(r[1] for r in rows if "(default)" in r[0] and "L-BFGS" in r[0])
+    t_cem = next(r[1] for r in rows if "(default)" in r[0] and "CEM" in r[0])
     print(f"goal: <= 1 s after compile (default settings); gradient "
           f"{'met' if t_grad <= 1 else 'not met'} ({t_grad:.2f} s), CEM "
-          f"{'met' if t_cem <= 1 else 'not met'} ({t_cem:.2f} s)")
+          f"{'met' if t_cem <= 1 else 'not met'} ({t_cem:.2f} s); earlier gradient default "
+          f"{rows[0][1]:.2f} s ({rows[0][1] / t_grad:.1f}x the new one)")
     return 0
 
 

@@ -17,10 +17,15 @@ over the steps (a mask lets ``optimize.plan_reconfiguration`` score only the res
 workspace box. Two solvers:
 
 - **gradient** (:func:`optimize_initial_posture`): a differentiable risk (DULA), the gradient
-  taken through the whole replay (a ``lax.scan``), minimised by optax's L-BFGS (zoom line
-  search) for a fixed number of steps from the given ``q0``, each iterate clipped to the joint
-  limits; ``h(x) = max(0, x)^2``, ``v`` is ``kinematics.validity_penalty``, ``d`` squared.
-  The iterate with the lowest cost is kept.
+  taken through the whole replay (a ``lax.scan``), minimised by optax's L-BFGS for at most a
+  fixed number of steps from the given ``q0``, each iterate clipped to the joint limits;
+  ``h(x) = max(0, x)^2``, ``v`` is ``kinematics.validity_penalty``, ``d`` squared. The iterate
+  with the lowest cost is kept. The line search (``line_search``) is by default a backtracking
+  one that asks only for a sufficient decrease of the value: DULA's default derivative is a
+  surrogate (``dula_jax.load_dula``), not the derivative of its value, so the strong Wolfe
+  curvature condition of the zoom search rarely holds and it ran to its cap of line-search steps
+  (``benchmarks/README.md``, Eq. 6). Once a line search finds no sufficient decrease the solver
+  stops (the remaining steps are skipped, outside ``vmap``).
 - **CEM** (:func:`optimize_initial_posture_cem`): exact RULA, candidates' replays vmapped
   (``optimize.cem_minimize``); ``h(x) = max(0, x)``, ``v`` the share of invalid steps.
 
@@ -31,7 +36,7 @@ workspace box. Two solvers:
 of its cost. The answer is then finished at full rate:
 the full-rate replays of the given start and of the solution are compared on the solver's
 full-rate cost and the better is returned, so ``cost <= cost_before`` holds at full rate for
-both solvers. ``k = 1`` searches at full rate (the gradient solver's default).
+both solvers. ``k = 1`` searches at full rate.
 
 Everything is jit-able and vmappable; counts are static, numbers traced.
 """
@@ -63,6 +68,18 @@ from ._replay import (
     replay,
 )
 
+LINE_SEARCHES = ("backtracking", "zoom")
+
+
+def _lbfgs(config: InitialPostureConfig) -> optax.GradientTransformationExtraArgs:
+    if config.line_search == "zoom":
+        search = optax.scale_by_zoom_linesearch(config.max_linesearch_steps,
+                                                initial_guess_strategy="one")
+    else:
+        search = optax.scale_by_backtracking_linesearch(config.max_linesearch_steps,
+                                                        store_grad=True)
+    return optax.lbfgs(linesearch=search)
+
 
 def _default_cem() -> CEMConfig:
     return CEMConfig(n_samples=96, n_elite=12, n_iters=8)
@@ -84,7 +101,12 @@ class InitialPostureConfig:
             frame), (3,); -inf for no bound.
         workspace_upper: its upper corner, (3,); +inf for no bound.
         tie_break: weight of the mean twist error, which ranks starts of equal risk, ().
-        n_steps_gradient: L-BFGS steps of the gradient solver (static).
+        n_steps_gradient: the most L-BFGS steps of the gradient solver (static).
+        line_search: the gradient solver's line search, ``"backtracking"`` (sufficient
+            decrease only, the default) or ``"zoom"`` (strong Wolfe: optax's L-BFGS default with
+            ``max_linesearch_steps=20``, the earlier default and the setting of the posture
+            study's recorded run) (static).
+        max_linesearch_steps: the most trial steps of one line search (static, >= 1).
         coarse_steps_cem: CEM searches on the replay at ``coarse_steps_cem * dt`` (module
             docstring; static, >= 1; 1 for the full rate).
         coarse_steps_gradient: the same for the gradient solver (static, >= 1).
@@ -105,12 +127,15 @@ class InitialPostureConfig:
         default_factory=lambda: np.full((3,), np.inf))
     tie_break: float | Array = 1e-3
     n_steps_gradient: int = dataclasses.field(default=15, metadata=dict(static=True))
+    line_search: str = dataclasses.field(default="backtracking", metadata=dict(static=True))
+    max_linesearch_steps: int = dataclasses.field(default=10, metadata=dict(static=True))
     # benchmarks/README.md, Eq. 6: at 100 Hz, CEM at 10 Hz finds starts of the same exact RULA
-    # and twist error as at full rate in about a tenth of the time; the gradient solver's
-    # coarse search ends at clearly worse starts (a joint locking at a limit for a whole coarse
-    # step makes its cost rough), so it stays at full rate.
+    # and twist error as at full rate in about a tenth of the time. The gradient solver
+    # (backtracking line search) searches at 3 dt: on the synthetic study's tuning seed its
+    # starts were 2.5% riskier in summed RULA than the full-rate zoom search's, at a 20th of the
+    # time (at 10 dt: 4% riskier, 8% on the worst task).
     coarse_steps_cem: int = dataclasses.field(default=10, metadata=dict(static=True))
-    coarse_steps_gradient: int = dataclasses.field(default=1, metadata=dict(static=True))
+    coarse_steps_gradient: int = dataclasses.field(default=3, metadata=dict(static=True))
     cem: CEMConfig = dataclasses.field(default_factory=_default_cem)
     init_std: float | Array = 0.25
     task: TaskParams = dataclasses.field(default_factory=TaskParams)
@@ -121,6 +146,10 @@ class InitialPostureConfig:
             check_number("InitialPostureConfig", name, getattr(self, name), strict=False)
         check_number("InitialPostureConfig", "init_std", self.init_std)
         check_count("InitialPostureConfig", "n_steps_gradient", self.n_steps_gradient)
+        check_count("InitialPostureConfig", "max_linesearch_steps", self.max_linesearch_steps)
+        if self.line_search not in LINE_SEARCHES:
+            raise ValueError(f"InitialPostureConfig.line_search must be one of "
+                             f"{', '.join(map(repr, LINE_SEARCHES))}, got {self.line_search!r}")
         check_count("InitialPostureConfig", "coarse_steps_cem", self.coarse_steps_cem)
         check_count("InitialPostureConfig", "coarse_steps_gradient", self.coarse_steps_gradient)
         for name in ("workspace_lower", "workspace_upper"):
@@ -220,11 +249,13 @@ def solve_gradient(q0, twists, dt, mask, params, risk_fn, config: InitialPosture
     is the lowest cost among the iterates evaluated so far; the best of them is returned (the update
     after the last evaluation is not taken). The line search's value and gradient at the
     accepted point are reused as the next step's, unless clipping to the joint limits moved
-    that point (then they are computed again).
+    that point (then they are computed again). After a backtracking line search that found no
+    sufficient decrease, the remaining steps are skipped (``lax.cond``; under ``vmap`` both
+    branches run and the skipped steps leave the iterate unchanged).
     """
     lo, hi = (x.astype(q0.dtype) for x in K.joint_limits(params))
     twists, mask, dt = coarsen(twists, mask, dt, config.coarse_steps_gradient)
-    opt = optax.lbfgs()
+    opt = _lbfgs(config)
     coarse = config.coarse_steps_gradient > 1
     cost = lambda x: smooth_cost(x, twists, dt, mask, params, risk_fn, config,  # noqa: E731
                                  coarse)
@@ -236,8 +267,8 @@ def solve_gradient(q0, twists, dt, mask, params, risk_fn, config: InitialPosture
         reuse = jnp.isfinite(stored_f) & ~moved
         return jax.lax.cond(reuse, lambda: (stored_f, stored_g), lambda: f(x))
 
-    def step(carry, _):
-        x, state, best_x, best_f, moved = carry
+    def active(carry):
+        x, state, best_x, best_f, moved, _ = carry
         value, g = value_and_grad(x, state, moved)
         g = jnp.where(jnp.isfinite(g), g, 0.0)
         better = value < best_f
@@ -246,11 +277,18 @@ def solve_gradient(q0, twists, dt, mask, params, risk_fn, config: InitialPosture
         updates, state = opt.update(g, state, x, value=value, grad=g, value_fn=cost)
         x_new = optax.apply_updates(x, updates)
         x = jnp.clip(x_new, lo, hi)
-        return (x, state, best_x, best_f, jnp.any(x != x_new)), best_f
+        stalled = (optax.tree.get(state, "decrease_error") > 0.0
+                   if config.line_search == "backtracking" else jnp.asarray(False))
+        return x, state, best_x, best_f, jnp.any(x != x_new), stalled
+
+    def step(carry, _):
+        carry = jax.lax.cond(carry[-1], lambda c: c, active, carry)
+        return carry, carry[3]
 
     x = jnp.clip(q0, lo, hi)
-    init = (x, opt.init(x), x, jnp.asarray(jnp.inf, q0.dtype), jnp.asarray(True))
-    (_, _, best_x, _, _), trace = jax.lax.scan(step, init, length=config.n_steps_gradient)
+    init = (x, opt.init(x), x, jnp.asarray(jnp.inf, q0.dtype), jnp.asarray(True),
+            jnp.asarray(False))
+    (_, _, best_x, _, _, _), trace = jax.lax.scan(step, init, length=config.n_steps_gradient)
     return best_x, trace
 
 

@@ -1,7 +1,8 @@
 """Eq. 6, ``optimize_initial_posture`` (gradient) and ``optimize_initial_posture_cem``.
 
 Oracles: central finite differences for the gradient through the replay; a problem whose
-minimiser is known (no motion, a quadratic risk); the per-step NumPy replay
+minimiser is known (no motion, a quadratic risk); SciPy's SLSQP on the same smooth cost of a
+moving task (both line searches); the per-step NumPy replay
 (``replay_oracle``) and exact RULA recomputed from the returned start for the constraints.
 """
 
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 from conftest import assert_close
 from replay_oracle import np_replay
+from scipy.optimize import minimize
 
 import kinematics as K
 import optimize as O
@@ -65,6 +67,31 @@ def test_gradient_solver_finds_the_known_minimiser(grad_solve):
     # No motion: every step is the start, so the quadratic risk's minimiser is the answer.
     assert float(jnp.max(jnp.abs(res.q0 - Q_STAR))) < 0.01
     assert bool(res.feasible)
+
+
+@pytest.mark.parametrize("line_search, k, rtol", [
+    ("backtracking", 1, 1e-6), ("zoom", 1, 1e-6),
+    # The default searches on the coarse replay at 3 dt: an approximation of the full-rate cost,
+    # so its answer is near the full-rate optimum, not at it (0.5% above it here).
+    ("backtracking", 3, 0.01)])
+def test_gradient_solver_reaches_scipys_optimum_on_a_smooth_risk(grad_solve, line_search, k,
+                                                                rtol):
+    # A moving task and a quadratic risk: the minimiser is not known in closed form, so SciPy's
+    # SLSQP on the same full-rate cost (its JAX gradient, the joint limits as bounds) is the
+    # reference.
+    tw = _task()
+    cfg = O.InitialPostureConfig(n_steps_gradient=40, line_search=line_search,
+                                 coarse_steps_gradient=k)
+    vg = jax.jit(jax.value_and_grad(
+        lambda x: smooth_cost(x, tw, DT, jnp.ones(N, bool), None, _quadratic, cfg)))
+    lo, hi = (np.asarray(b) for b in K.joint_limits(None))
+    ref = minimize(lambda x: tuple(np.asarray(v, float) for v in vg(jnp.asarray(x))),
+                   Q_REC0, jac=True, method="SLSQP", bounds=list(zip(lo, hi, strict=True)),
+                   options=dict(ftol=1e-12, maxiter=500))
+    assert ref.success, ref.message
+    res = grad_solve(jnp.asarray(Q_REC0), tw, DT, cfg)
+    assert float(res.cost) <= ref.fun * (1.0 + rtol)
+    assert float(res.cost) < 0.2 * float(res.cost_before)
 
 
 @pytest.mark.parametrize("solver", ["gradient", "cem"])
@@ -146,6 +173,7 @@ def test_bad_input_is_named(kwargs, match, solver):
 @pytest.mark.parametrize("field, value", [
     ("twist_weight", -1.0), ("validity_weight", np.nan), ("tie_break", -1.0),
     ("init_std", -0.1), ("n_steps_gradient", 0), ("workspace_lower", np.zeros(2)),
+    ("line_search", "newton"), ("max_linesearch_steps", 0),
 ])
 def test_config_names_bad_fields(field, value):
     with pytest.raises(ValueError, match=f"InitialPostureConfig.{field}"):

@@ -32,8 +32,11 @@ def markdown(results: dict) -> str:
              "Exact RULA grand score per step (default `TaskParams`), per trial mean and maximum,",
              "then averaged over the trials of each group. Made by `python -m "
              "experiments.posture_study" + (" --quick" if s["quick"] else "") + "`.", "",
-             f"Settings (library defaults, fixed before any run): {s['n_steps']} steps per trial; "
-             f"replay {s['replay']}; gradient: {s['gradient_steps']} L-BFGS steps on DULA "
+             f"Settings (fixed before any run): {s['n_steps']} steps per trial; "
+             f"replay {s['replay']}; gradient: {s['gradient_steps']} L-BFGS steps on DULA"
+             + (f" ({s['gradient_line_search']['kind']} line search, at most "
+                f"{s['gradient_line_search']['max_steps']} steps)"
+                if "gradient_line_search" in s else "") + " "
              f"(weights sha256 {s['dula_card']}...); CEM {s['cem']}; reconfiguration "
              f"{s['reconfiguration']}. ADL001 is development data; ADL002 and ADL003 are held "
              "out and were run once with these settings; nothing was tuned on any participant.",

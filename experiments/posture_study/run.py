@@ -24,12 +24,21 @@ SYNTHETIC_SEED = 0
 MOCAP_STEP = 4  # the real-data study's reference fit rate: every fourth 100 Hz frame
 
 
+# The gradient solver's settings of the recorded run (2026-12-16; ADL002 and ADL003 are held out
+# and were run once): the library's default became a backtracking search at 3 dt afterwards
+# (chosen on the synthetic study's tuning seed, benchmarks/README.md, Eq. 6), so the study keeps
+# the settings its results were made with.
+RECORDED_LINE_SEARCH = dict(line_search="zoom", max_linesearch_steps=20, coarse_steps_gradient=1)
+
+
 def _configs(quick: bool):
-    """The solver settings: the library defaults (tiny solvers and one pause for --quick)."""
-    initial = O.InitialPostureConfig()
+    """The solver settings: the library defaults of the recorded run (tiny solvers and one
+    pause for --quick)."""
+    initial = O.InitialPostureConfig(**RECORDED_LINE_SEARCH)
     if quick:
         initial = O.InitialPostureConfig(n_steps_gradient=2, coarse_steps_cem=4,
-                                         cem=O.CEMConfig(n_samples=8, n_elite=2, n_iters=2))
+                                         cem=O.CEMConfig(n_samples=8, n_elite=2, n_iters=2),
+                                         **RECORDED_LINE_SEARCH)
         return initial, O.ReconfigurationConfig(solver=initial, max_pauses=1)
     return initial, O.ReconfigurationConfig(solver=initial)
 
@@ -185,6 +194,8 @@ def run_study(data: Path | None, quick: bool = False, seed: int = 0):
             "replay": {k: float(getattr(initial_cfg.replay, k)) for k in
                        ("linear_scale", "angular_scale", "damping", "epsilon")},
             "gradient_steps": initial_cfg.n_steps_gradient,
+            "gradient_line_search": {"kind": initial_cfg.line_search,
+                                     "max_steps": initial_cfg.max_linesearch_steps},
             "coarse_steps": {"cem": initial_cfg.coarse_steps_cem,
                              "gradient": initial_cfg.coarse_steps_gradient},
             "cem": {"n_samples": initial_cfg.cem.n_samples, "n_elite": initial_cfg.cem.n_elite,
