@@ -135,10 +135,10 @@ def main(argv=None) -> int:
             first = _time(T.simulate_batch, keys, q0s, ps, tasks, alphas, follower, cfg)
             run = _time(T.simulate_batch, keys, q0s, ps, tasks, alphas, follower, cfg)
             rate = n * args.seconds / run
-            single = f"{rate / rates[name]:8.2f}" if name in rates else f"{'n/a':>8s}"
+            single = (f" ({rate / rates[name]:.2f}x the single scenario's rate)"
+                      if name in rates else "")
             line = (f"  batch of {n:3d}: compile {first - run:6.1f} s, run {run:7.2f} s, "
-                    f"{rate:7.2f} simulated s per wall s ({single.strip()}x the single "
-                    f"scenario's rate)")
+                    f"{rate:7.2f} simulated s per wall s{single}")
             lines.append(line)
             print(line, flush=True)
     lines.append(f"uptime at the end: {_uptime()}")
