@@ -132,8 +132,8 @@ class InitialPostureConfig:
     # benchmarks/README.md, Eq. 6: at 100 Hz, CEM at 10 Hz finds starts of the same exact RULA
     # and twist error as at full rate in about a tenth of the time. The gradient solver
     # (backtracking line search) searches at 3 dt: on the synthetic study's tuning seed its
-    # starts were 2.5% riskier in summed RULA than the full-rate zoom search's, at a 20th of the
-    # time (at 10 dt: 4% riskier, 8% on the worst task).
+    # starts were 2.5% riskier in summed RULA than the full-rate zoom search's, at a 22nd of the
+    # time (at 10 dt: 4% riskier, 10.5% on the worst task).
     coarse_steps_cem: int = dataclasses.field(default=10, metadata=dict(static=True))
     coarse_steps_gradient: int = dataclasses.field(default=3, metadata=dict(static=True))
     cem: CEMConfig = dataclasses.field(default_factory=_default_cem)
