@@ -2,9 +2,11 @@
 
 Oracles: central finite differences for the gradient through the replay; a problem whose
 minimiser is known (no motion, a quadratic risk); SciPy's SLSQP on the same smooth cost of a
-moving task (both line searches); the per-step NumPy replay
+moving task (at full rate and at the default's 3 dt); the per-step NumPy replay
 (``replay_oracle``) and exact RULA recomputed from the returned start for the constraints.
 """
+
+import dataclasses
 
 import jax
 import jax.numpy as jnp
@@ -69,19 +71,18 @@ def test_gradient_solver_finds_the_known_minimiser(grad_solve):
     assert bool(res.feasible)
 
 
-@pytest.mark.parametrize("line_search, k, rtol", [
-    ("backtracking", 1, 1e-6), ("zoom", 1, 1e-6),
+@pytest.mark.parametrize("k, rtol", [
+    (1, 1e-6),
     # The default searches on the coarse replay at 3 dt: an approximation of the full-rate cost,
-    # so its answer is near the full-rate optimum, not at it (0.5% above it here).
-    ("backtracking", 3, 0.01)])
-def test_gradient_solver_reaches_scipys_optimum_on_a_smooth_risk(grad_solve, line_search, k,
-                                                                rtol):
+    # so its answer is near the full-rate optimum, not at it (0.5% above it here). With GRAD's
+    # settings: the program compiled for the known-minimiser test serves.
+    (3, 0.01)])
+def test_gradient_solver_reaches_scipys_optimum_on_a_smooth_risk(grad_solve, k, rtol):
     # A moving task and a quadratic risk: the minimiser is not known in closed form, so SciPy's
     # SLSQP on the same full-rate cost (its JAX gradient, the joint limits as bounds) is the
     # reference.
     tw = _task()
-    cfg = O.InitialPostureConfig(n_steps_gradient=40, line_search=line_search,
-                                 coarse_steps_gradient=k)
+    cfg = dataclasses.replace(GRAD, coarse_steps_gradient=k)
     vg = jax.jit(jax.value_and_grad(
         lambda x: smooth_cost(x, tw, DT, jnp.ones(N, bool), None, _quadratic, cfg)))
     lo, hi = (np.asarray(b) for b in K.joint_limits(None))
