@@ -72,7 +72,15 @@ def main(argv=None) -> int:
     names = [n.strip() for n in args.tasks.split(",") if n.strip()]
     if not names or any(n not in TASKS for n in names):
         ap.error(f"--tasks: choose from {', '.join(TASKS)}, got {args.tasks!r}")
-    q0, tw, params = _task(names[0], args.seed)
+    try:
+        extra_k = {int(c) for c in args.gradient_coarse.split(",") if c.strip()}
+    except ValueError:
+        extra_k = {0}
+    if any(c < 1 for c in extra_k):
+        ap.error(f"--gradient-coarse: comma-separated integers >= 1, got "
+                 f"{args.gradient_coarse!r}")
+    inputs = [_task(n, args.seed) for n in names]  # (q0, twists, params) per task
+    q0, tw, params = inputs[0]
     dt = jnp.asarray(DT, jnp.float32)
     dula = dula_jax.load_dula()
 
@@ -89,26 +97,27 @@ def main(argv=None) -> int:
 
     new = O.InitialPostureConfig()
     k = new.coarse_steps_cem
+    # (solver, what, config, is the library default)
     configs = (
         ("gradient", f"{new.n_steps_gradient} L-BFGS steps, zoom line search, full rate "
                      "(earlier default)",
-         O.InitialPostureConfig(line_search="zoom", max_linesearch_steps=20)),
+         O.InitialPostureConfig(line_search="zoom", max_linesearch_steps=20), False),
         *(("gradient", f"{new.n_steps_gradient} L-BFGS steps, backtracking, "
                        + (f"search at {c} x dt" if c > 1 else "full rate")
                        + (" (default)" if c == new.coarse_steps_gradient else ""),
-           O.InitialPostureConfig(coarse_steps_gradient=c))
-          for c in sorted({1, new.coarse_steps_gradient}
-                          | {int(c) for c in args.gradient_coarse.split(",") if c.strip()})),
+           O.InitialPostureConfig(coarse_steps_gradient=c), c == new.coarse_steps_gradient)
+          for c in sorted({1, new.coarse_steps_gradient} | extra_k)),
         ("cem", f"CEM {new.cem.n_samples} x {new.cem.n_iters}, full-rate search "
-                "(earlier default)", O.InitialPostureConfig(coarse_steps_cem=1)),
+                "(earlier default)", O.InitialPostureConfig(coarse_steps_cem=1), False),
         ("cem", f"CEM {new.cem.n_samples} x {new.cem.n_iters}, search at {k} x dt (default)",
-         new),
+         new, True),
     )
     key = jax.random.key(0)
     t_rep = best_of(lambda: jax.block_until_ready(rep(q0)), args.repeats)
     t_loop = best_of(loop, 1)
     rows = []
-    for solver, what, c in configs:
+    default_seconds = {}
+    for solver, what, c, is_default in configs:
         if solver == "gradient":
             fn = jax.jit(lambda x, t, p, c=c: O.optimize_initial_posture(
                 x, t, dt, p, lambda y: dula(y), c))
@@ -120,9 +129,10 @@ def main(argv=None) -> int:
         t_first = time.perf_counter() - t0
         t = best_of(lambda f=fn: jax.block_until_ready(f(q0, tw, params)), args.repeats,
                     warmup=False)
-        answers = [fn(*_task(n, args.seed)) if i else fn(q0, tw, params)
-                   for i, n in enumerate(names)]
+        answers = [fn(*x) for x in inputs]
         rows.append((what, t, t_first - t, answers))
+        if is_default:
+            default_seconds[solver] = t
     # How close the coarse replay is: its postures against the full-rate ones at the same times.
     tw_c, _, dt_c = coarsen(tw, jnp.ones(tw.shape[0], bool), dt, k)
     q_f = O.replay(q0, tw, dt, params).q[::k]
@@ -152,8 +162,7 @@ def main(argv=None) -> int:
                   f"{float(e.max()):7.3f} {bool(r.feasible)}")
     print(f"coarse replay ({k} x dt) vs the full-rate one from the recorded start, largest "
           f"joint-angle gap: midpoint (the solvers') {gap_mid:.4f} rad, Euler {gap_euler:.4f} rad")
-    t_grad = next(r[1] for r in rows if "(default)" in r[0] and "L-BFGS" in r[0])
-    t_cem = next(r[1] for r in rows if "(default)" in r[0] and "CEM" in r[0])
+    t_grad, t_cem = default_seconds["gradient"], default_seconds["cem"]
     print(f"goal: <= 1 s after compile (default settings); gradient "
           f"{'met' if t_grad <= 1 else 'not met'} ({t_grad:.2f} s), CEM "
           f"{'met' if t_cem <= 1 else 'not met'} ({t_cem:.2f} s); earlier gradient default "
