@@ -231,6 +231,10 @@ def load_dula(weights_dir=WEIGHTS_DIR, tau_scale: float = 1.0, gradient: str | N
     graphdef, params = nnx.split(model)
 
     def net_at(e):
+        # Jitted, so that a program calling DULA many times (a solver's iterations, their
+        # gradients) traces the encoding and the network, and rebuilds the module, once per
+        # shape: JAX keeps the trace of a jitted function and of its derivatives.
+        @jax.jit
         def f(q, task):
             return nnx.merge(graphdef, params)(encode(q, task, e, rula=rula))
         return f

@@ -41,6 +41,7 @@ import functools
 import math
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jax.typing import ArrayLike
@@ -330,6 +331,20 @@ def _full(tree, shape, dtype):
     return jnp.broadcast_to(jnp.asarray(tree, dtype), shape)
 
 
+@functools.partial(jax.jit, static_argnums=(3, 4))
+def _chain_arrays(q, qdot, params: HumanParams, frame: str, with_axes: bool) -> ChainState:
+    """``_build`` of a checked ``q`` (10, *batch) and checked ``params``, every leaf a full
+    ``(*batch)`` array.
+
+    Jitted, so that a program that traces the chain many times (a solver's iterations, a
+    filter's steps, their gradients and batches) traces it once per shape: the chain is a few
+    hundred scalar operations, and JAX keeps the trace of a jitted function and of its
+    derivatives and batched forms. XLA inlines the call, so the compiled program is the one
+    without it. The Python-float constants of ``_build`` stay inside.
+    """
+    return _full(_build(q, qdot, params, frame, with_axes), q.shape[1:], q.dtype)
+
+
 def kinematic_chain(
     q: ArrayLike,
     params: HumanParams | None = None,
@@ -367,8 +382,7 @@ def kinematic_chain(
     if frame not in FRAMES:
         raise ValueError(f"frame must be one of {FRAMES}, got {frame!r}")
     q, qdot = _check_batch(q, qdot)
-    state = _build(q, qdot, params_or_default(params), frame, with_axes=True)
-    return _full(state, q.shape[1:], q.dtype)
+    return _chain_arrays(q, qdot, params_or_default(params), frame, True)
 
 
 def grip_state(
@@ -397,9 +411,8 @@ def grip_state(
     q, qdot = _check_batch(q, qdot)
     if qdot is None:
         raise ValueError("qdot must be an array of the shape of q, got None")
-    s = _build(q, qdot, params_or_default(params), "chair", with_axes=True)
-    out = GripState(s.points[4], s.rotations[4], s.linear_velocity, s.angular_velocity)
-    return _full(out, q.shape[1:], q.dtype)
+    s = _chain_arrays(q, qdot, params_or_default(params), "chair", True)
+    return GripState(s.points[4], s.rotations[4], s.linear_velocity, s.angular_velocity)
 
 
 def _jacobian_columns(state: ChainState) -> list:

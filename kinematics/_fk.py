@@ -18,7 +18,7 @@ import jax.numpy as jnp
 from jax.typing import ArrayLike
 from jaxtyping import Array, Float
 
-from ._chain import ChainState, _build, _full, _jacobian_columns
+from ._chain import ChainState, _chain_arrays, _jacobian_columns
 from ._limits import N_JOINTS
 from ._params import HumanParams, params_or_default
 
@@ -38,9 +38,7 @@ def _check_q(q) -> jax.Array:
 
 def _chain(q, params: HumanParams | None, qdot=None, with_axes: bool = False) -> ChainState:
     """The chain of one posture, every leaf a () array."""
-    q = _check_q(q)
-    state = _build(q, qdot, params_or_default(params), "chair", with_axes)
-    return _full(state, (), q.dtype)
+    return _chain_arrays(_check_q(q), qdot, params_or_default(params), "chair", with_axes)
 
 
 def _vec(p) -> jax.Array:

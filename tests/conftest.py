@@ -14,6 +14,7 @@ os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
@@ -47,6 +48,15 @@ if _CACHE:
                           ("jax_persistent_cache_min_entry_size_bytes", 0)):
         os.environ.setdefault(_name.upper(), str(_value))
         jax.config.update(_name, _value)
+
+# The property tests draw the same examples on every run (``derandomize``): their drawn batch
+# shapes and dtypes are compiled programs, which the cache above then holds, instead of new ones
+# compiled each run (the three scoring properties took 126 s of the suite's 13 minutes drawing
+# afresh). To search further, ``pytest --hypothesis-profile=explore`` draws new examples on
+# every run and keeps the failing ones in ``.hypothesis/``.
+settings.register_profile("derandomized", derandomize=True, database=None)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile("derandomized")
 
 # Absolute tolerances per dtype for quantities of order one (metres, radians).
 ATOL = {np.dtype("float64"): 1e-12, np.dtype("float32"): 2e-5}
