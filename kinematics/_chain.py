@@ -339,8 +339,10 @@ def _chain_arrays(q, qdot, params: HumanParams, frame: str, with_axes: bool) -> 
     Jitted, so that a program that traces the chain many times (a solver's iterations, a
     filter's steps, their gradients and batches) traces it once per shape: the chain is a few
     hundred scalar operations, and JAX keeps the trace of a jitted function and of its
-    derivatives and batched forms. XLA inlines the call, so the compiled program is the one
-    without it. The Python-float constants of ``_build`` stay inside.
+    derivatives and batched forms. XLA inlines the call; the optimised programs are not
+    identical to those of the chain traced inline (a few more instructions), but ran at the same
+    speed within noise (``results/benchmarks_compare/compare_1208dd5_chain_jit.txt``). The
+    Python-float constants of ``_build`` stay inside.
     """
     return _full(_build(q, qdot, params, frame, with_axes), q.shape[1:], q.dtype)
 
