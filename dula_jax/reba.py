@@ -255,8 +255,15 @@ def score(inputs: RebaInputs, config: RebaConfig | None = None) -> RebaResult:
         >>> int(r.trunk), int(r.table_a), int(r.score_a), int(r.grand)
         (3, 2, 3, 2)
     """
-    c = RebaConfig() if config is None else config
     v, shape = check_fields(inputs, INPUT_DOMAIN)
+    return _score(v, RebaConfig() if config is None else config)
+
+
+@jax.jit
+def _score(v: dict, c: RebaConfig) -> RebaResult:
+    # The worksheet of checked fields ``v`` (broadcast to one shape), jitted as
+    # ``rula._score`` is.
+    shape = next(iter(v.values())).shape
     valid = domain_mask(v, shape, INPUT_DOMAIN)
 
     tf = v["trunk_flexion"]

@@ -352,8 +352,16 @@ def score(inputs: RulaInputs, config: RulaConfig | None = None) -> RulaResult:
         >>> int(r.upper_arm), int(r.load), int(r.score_c), int(r.grand)
         (4, 1, 5, 4)
     """
-    c = RulaConfig() if config is None else config
     v, shape = check_fields(inputs, INPUT_DOMAIN)
+    return _score(v, RulaConfig() if config is None else config)
+
+
+@jax.jit
+def _score(v: dict, c: RulaConfig) -> RulaResult:
+    # The worksheet of checked fields ``v`` (broadcast to one shape). Jitted, so that a program
+    # scoring many times (a solver's iterations, CEM's populations) traces it once per shape
+    # and dtypes.
+    shape = next(iter(v.values())).shape
     valid = domain_mask(v, shape, INPUT_DOMAIN)
 
     # Upper arm (step 1): extension beyond the threshold is 2, flexion bands 1-4.
