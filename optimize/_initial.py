@@ -44,6 +44,7 @@ Everything is jit-able and vmappable; counts are static, numbers traced.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 
 import jax
@@ -377,9 +378,25 @@ def optimize_initial_posture(
         (True, True)
     """
     q0, twists, dt, config = _prepare(q0, twists, dt, config)
+    return _initial_gradient(q0, twists, dt, params, risk_fn, config)
+
+
+# The solvers and their finish as one program each: called eagerly (a script, a notebook), the
+# L-BFGS scan and the full-rate finish would otherwise run as hundreds of separately compiled
+# operations, again on every call with a new ``risk_fn`` closure. Inside a caller's jit they are
+# inlined.
+@functools.partial(jax.jit, static_argnames=("risk_fn",))
+def _initial_gradient(q0, twists, dt, params, risk_fn, config):
     mask = jnp.ones(twists.shape[0], bool)
     best, trace = solve_gradient(q0, twists, dt, mask, params, risk_fn, config)
     return _result(q0, best, twists, dt, params, config, risk_fn, trace)
+
+
+@jax.jit
+def _initial_cem(key, q0, twists, dt, params, config):
+    mask = jnp.ones(twists.shape[0], bool)
+    best, trace = solve_cem(key, q0, twists, dt, mask, params, config)
+    return _result(q0, best, twists, dt, params, config, None, trace)
 
 
 def optimize_initial_posture_cem(
@@ -398,6 +415,4 @@ def optimize_initial_posture_cem(
     (``config.task``, ``config.rula``) as the risk; ``cost`` is :func:`rula_cost`.
     """
     q0, twists, dt, config = _prepare(q0, twists, dt, config)
-    mask = jnp.ones(twists.shape[0], bool)
-    best, trace = solve_cem(key, q0, twists, dt, mask, params, config)
-    return _result(q0, best, twists, dt, params, config, None, trace)
+    return _initial_cem(key, q0, twists, dt, params, config)
