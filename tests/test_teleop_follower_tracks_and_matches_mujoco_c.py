@@ -1,6 +1,12 @@
 """The MJX follower equals the same controller on MuJoCo's C library, tracks a moving Cartesian
-command, and holds still under gravity (float64)."""
+command, and holds still under gravity (float64); the scenario batch sharded over 2 forced host
+devices equals the unsharded one.
 
+The tests share one unsharded rollout (the module fixture): tracing MJX's step is most of a
+rollout's cost, and the sharded batch is a second trace (its inputs carry the mesh).
+"""
+
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -95,3 +101,26 @@ def test_new_gains_do_not_recompile(rollout):
     _, traj = T.follower_rollout_batch(model, np.stack([Q0, Q0]), pos, rot, twist, cfg)
     assert T.follower_rollout_batch._cache_size() == before
     assert np.all(np.isfinite(np.asarray(traj.qpos)))
+
+
+# Each device runs the same float64 program on its own scenarios (nothing is reduced across
+# devices), so the results agree to rounding of identical operations.
+TOL_SHARDED = 1e-12
+
+
+def test_two_devices_match_the_unsharded_batch(rollout):
+    assert len(jax.devices()) >= 2, "conftest forces 2 host devices"
+    model, (pos, rot, twist), plain = rollout
+    _, sharded = T.follower_rollout_sharded(model, np.stack([Q0, Q0]), pos, rot, twist,
+                                            T.FollowerConfig(), devices=jax.devices()[:2])
+    assert len(sharded.qpos.sharding.device_set) == 2
+    for a, b in zip(jax.tree.leaves(plain), jax.tree.leaves(sharded), strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=0, atol=TOL_SHARDED)
+
+
+def test_a_batch_that_does_not_divide_is_refused():
+    model = T.make_follower_model()
+    pos, rot, twist = commands()
+    with pytest.raises(ValueError, match="n_scenarios"):
+        T.follower_rollout_sharded(model, Q0[None], pos[:1], rot[:1], twist[:1],
+                                   T.FollowerConfig(), devices=jax.devices()[:2])
