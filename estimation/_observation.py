@@ -223,6 +223,7 @@ def quaternion_to_rotation(quat: Float[Array, "*batch 4"]) -> Float[Array, "*bat
     return jnp.stack([jnp.stack(r, axis=-1) for r in rows], axis=-2)
 
 
+@jax.jit  # one program per shape: called eagerly it ran as about 20 compiled operations
 def rotation_to_quaternion(rot: Float[Array, "*batch 3 3"]) -> Float[Array, "*batch 4"]:
     """Scalar-first unit quaternions ``(w, x, y, z)`` with ``w >= 0`` of rotation matrices.
 

@@ -82,6 +82,7 @@ def joint_limits(
 _ABD_CEILING_KNOTS_DEG = ((-30.0, 180.0), (0.0, 120.0), (70.0, 60.0))
 
 
+@jax.jit  # one program per shape (eagerly, jnp.interp runs as many small compiled operations)
 def shoulder_abduction_ceiling(rotation: Float[Array, "*batch"]) -> Float[Array, "*batch"]:
     """Highest admissible shoulder abduction (rad) for a given shoulder rotation (rad)."""
     xs = jnp.asarray([_d(k[0]) for k in _ABD_CEILING_KNOTS_DEG], jnp.asarray(rotation).dtype)

@@ -33,6 +33,7 @@ so the plan is one jit-compiled program, vmappable over tasks.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable
 
 import jax
@@ -111,6 +112,7 @@ class ReconfigurationResult:
     feasible: Array
 
 
+@functools.partial(jax.jit, static_argnames="reverse")  # eagerly, the scan was traced again
 def _run_lengths(flag, reverse: bool):
     """Length of the run of True through each step, counted forward (or backward)."""
     def step(n, f):
