@@ -121,6 +121,7 @@ def domain_mask(values: dict[str, jax.Array], shape, domain: dict[str, Kind]) ->
     return ok
 
 
+@jax.jit  # one program (eagerly, a where and a cast per score)
 def mask_result(result, ok):
     """``result`` (a dataclass of (*batch,) scores and ``valid``) with rows not ``ok`` zeroed."""
     ok = jnp.broadcast_to(ok, jnp.shape(result.valid)) & result.valid

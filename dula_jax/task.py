@@ -306,7 +306,26 @@ def joints_to_inputs(
     q = _check_q(q)
     task = TaskParams() if task is None else task
     config = RulaConfig() if config is None else config
-    params = _default_params(params)
+    return RulaInputs(
+        **_posture_fields(q, _default_params(params), config),
+        shoulder_raised=task.shoulder_raised,
+        arm_supported=task.arm_supported,
+        neck_flexion=task.neck_flexion,
+        neck_twist=task.neck_twist,
+        neck_side_bend=task.neck_side_bend,
+        trunk_supported=task.trunk_supported,
+        legs_supported=task.legs_supported,
+        muscle_use=task.muscle_use,
+        load_kg=task.load_kg,
+        load_pattern=task.load_pattern,
+    )
+
+
+@jax.jit
+def _posture_fields(q, params, config: RulaConfig) -> dict[str, jax.Array]:
+    # The fields of ``RulaInputs`` that come from the posture, as one program: called eagerly
+    # they were some 60 separately compiled operations per batch shape. The task's fields pass
+    # through unchanged (and are checked by ``score``).
     dx, dy, dz, py = arm_geometry(q, params)
     if config.upper_arm_reading == "sagittal":
         flex, abd = _upper_arm_angles(q[..., 3], q[..., 4])
@@ -314,28 +333,10 @@ def joints_to_inputs(
         flex, abd = _elevation_reading(dx, dy, dz, config.upper_arm_lateral_plane)
     so = jnp.asarray(params.shoulder_offset).astype(q.dtype)
     out = (py > config.midline_margin) | (py < -so - config.out_to_side)
-    return RulaInputs(
-        upper_arm_flexion=flex,
-        upper_arm_abduction=abd,
-        shoulder_raised=task.shoulder_raised,
-        arm_supported=task.arm_supported,
-        lower_arm_flexion=q[..., 6],
-        lower_arm_out=out,
-        wrist_flexion=q[..., 8],
-        wrist_deviation=q[..., 9],
-        wrist_twist=q[..., 7],
-        neck_flexion=task.neck_flexion,
-        neck_twist=task.neck_twist,
-        neck_side_bend=task.neck_side_bend,
-        trunk_flexion=q[..., 0],
-        trunk_twist=q[..., 2],
-        trunk_side_bend=q[..., 1],
-        trunk_supported=task.trunk_supported,
-        legs_supported=task.legs_supported,
-        muscle_use=task.muscle_use,
-        load_kg=task.load_kg,
-        load_pattern=task.load_pattern,
-    )
+    return dict(upper_arm_flexion=flex, upper_arm_abduction=abd, lower_arm_flexion=q[..., 6],
+                lower_arm_out=out, wrist_flexion=q[..., 8], wrist_deviation=q[..., 9],
+                wrist_twist=q[..., 7], trunk_flexion=q[..., 0], trunk_twist=q[..., 2],
+                trunk_side_bend=q[..., 1])
 
 
 def score_joints(
@@ -384,7 +385,11 @@ def joints_in_range(q) -> jax.Array:
         >>> joints_in_range(jnp.zeros((2, 10)).at[1, 6].set(jnp.radians(1000.0))).tolist()
         [True, False]
     """
-    q = _check_q(q)
+    return _in_range(_check_q(q))
+
+
+@jax.jit
+def _in_range(q):
     lo = jnp.asarray([math.radians(a) for a, _ in PHYSICAL_JOINT_RANGE_DEG], q.dtype)
     hi = jnp.asarray([math.radians(b) for _, b in PHYSICAL_JOINT_RANGE_DEG], q.dtype)
     lo, hi = jnp.broadcast_to(lo, q.shape), jnp.broadcast_to(hi, q.shape)
