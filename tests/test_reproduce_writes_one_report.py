@@ -6,6 +6,7 @@ stand-in that writes a results.json, so this checks the command, not the studies
 from __future__ import annotations
 
 import json
+import sys
 
 from dula_jax.cli import main
 from dula_jax.cli import reproduce as R
@@ -20,7 +21,7 @@ RESULTS = {
 }
 
 
-def fake_run(cmd, cwd, env):
+def fake_run(cmd, cwd, env, tag=None):
     """Stand-in for a study: writes its results under --out; the posture study fails."""
     name = cmd[2].split(".")[-1]
     out = cmd[cmd.index("--out") + 1]
@@ -55,3 +56,49 @@ def test_unknown_study_is_one_line(capsys):
     assert main(["reproduce", "--only", "nonsense"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--only" in err[0] and "nonsense" in err[0]
+
+
+def test_jobs_run_the_longest_first_and_report_in_study_order(tmp_path, monkeypatch, capsys):
+    started = []
+
+    def recording_run(cmd, cwd, env, tag=None):
+        started.append((cmd[2].split(".")[-1], tag))
+        return fake_run(cmd, cwd, env, tag)
+
+    monkeypatch.setattr(R, "_run_teeing_stderr", recording_run)
+    assert main(["reproduce", "--quick", "--jobs", "2", "--out", str(tmp_path)]) == 1
+    names = [s[0] for s in R.STUDIES]
+    # Two lanes: the first two started are the two longest; each line is tagged with its study.
+    by_length = sorted(names, key=lambda n: -R.QUICK_SECONDS[n])
+    assert {n for n, _ in started[:2]} == set(by_length[:2])
+    assert sorted(started) == sorted((n, n) for n in names)
+    report = (tmp_path / "REPORT.md").read_text()
+    rows = [ln.split("|")[1].strip() for ln in report.splitlines() if ln.startswith("| ")
+            and ln.split("|")[1].strip() in names]
+    assert rows == names
+    # One at a time (the default without --quick): no tags, the studies' order.
+    started.clear()
+    assert main(["reproduce", "--out", str(tmp_path / "full")]) == 1
+    assert started == [(n, None) for n in names]
+
+
+def test_a_studys_stderr_is_tagged_line_by_line_with_a_progress_bar_once(capfd):
+    script = ("import sys\n"
+              "for i in range(3): sys.stderr.write(f'\\rstep {i}/3'); sys.stderr.flush()\n"
+              "sys.stderr.write('\\nsecond line \\u00e9\\n\\nboom: the last line\\n')\n"
+              "sys.exit(3)\n")
+    code, last = R._run_teeing_stderr([sys.executable, "-c", script], ".", None, tag="demo")
+    assert (code, last) == (3, "boom: the last line")
+    err = capfd.readouterr().err.splitlines()
+    assert err == ["[demo] step 2/3", "[demo] second line \u00e9", "[demo] boom: the last line"]
+    # Untagged, the bytes pass through as they come (the progress bar stays live).
+    code, last = R._run_teeing_stderr([sys.executable, "-c", script], ".", None)
+    assert (code, last) == (3, "boom: the last line")
+    assert capfd.readouterr().err.startswith("\rstep 0/3\rstep 1/3\rstep 2/3\nsecond line")
+
+
+def test_jobs_below_one_is_one_line(capsys):
+    for bad in ("0", "-1", "two"):
+        assert main(["reproduce", "--jobs", bad]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--jobs" in err[0] and bad in err[0]

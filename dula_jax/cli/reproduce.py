@@ -1,11 +1,18 @@
 """``dula reproduce [--quick] [--out DIR]``: every study of the project, then one report.
 
-Runs the studies in ``experiments/`` one after another, each as ``python -m experiments.NAME``
-in its own process (a study that fails is reported and the others still run), each writing into
-``OUT/NAME/``, and then writes ``OUT/REPORT.md``: per study its status, run time, headline
-results and figures, and a table of the paper's numbers beside ours. ``OUT`` is ``results/``
-of the checkout, or ``results/quick/`` with ``--quick`` (every study's smoke run; under about
-ten minutes on two cores), so a quick run never replaces the full results.
+Runs the studies in ``experiments/``, each as ``python -m experiments.NAME`` in its own process
+(a study that fails is reported and the others still run), each writing into ``OUT/NAME/``, and
+then writes ``OUT/REPORT.md``: per study its status, run time, headline results and figures, and
+a table of the paper's numbers beside ours. ``OUT`` is ``results/`` of the checkout, or
+``results/quick/`` with ``--quick`` (every study's smoke run), so a quick run never replaces the
+full results.
+
+``--jobs N`` runs up to N studies at once, the longest first; each line a study writes to stderr
+is then prefixed with its name (a progress bar shows its last state once its line ends). Most of
+a smoke run is XLA compiling, one core per program, so ``--quick`` runs as many studies at once
+as there are cores (at most 2 by default); a full run runs one at a time by default, so the
+timings a study reports are its own. Every study keeps its compiled programs in the user's
+persistent compilation cache (``experiments/common/cache.py``), so a second run compiles little.
 
 The studies come with the source checkout, not with the installed package: the command finds
 them beside the package (an editable install or a clone on ``PYTHONPATH``) and otherwise stops
@@ -15,11 +22,14 @@ without them it is reported as skipped.
 
 from __future__ import annotations
 
+import codecs
 import json
 import os
 import subprocess
 import sys
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ._common import CliError, check_output_dir
@@ -35,6 +45,11 @@ STUDIES = (
     ("posture_study", "the three posture problems on synthetic and UE_ADL trials", False),
     ("teleop_study", "postural correction in the simulated teleoperation", False),
 )
+# Seconds of each study's --quick run on a new machine (2026-12-22, 2 cores, quiet, one at a
+# time): with --jobs, the longest start first.
+QUICK_SECONDS = {"estimation_study": 163, "estimation_mocap": 72, "estimation_generalisation": 64,
+                 "posture_study": 129, "teleop_study": 384}
+_STDERR_LOCK = threading.Lock()
 
 
 def add_parser(subparsers) -> None:
@@ -42,12 +57,27 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser("reproduce", help="run every study and write results/REPORT.md",
                               description=DESCRIPTION)
     p.add_argument("--quick", action="store_true",
-                   help="every study's smoke run, into results/quick/ (about ten minutes)")
+                   help="every study's smoke run, into results/quick/ (5 to 8 minutes on 2 cores)")
     p.add_argument("--out", default=None, help="output folder (default results/ of the "
                    "checkout, results/quick/ with --quick)")
     p.add_argument("--only", default=None,
                    help="comma-separated subset of: " + ", ".join(s[0] for s in STUDIES))
+    p.add_argument("--jobs", type=_jobs, default=None,
+                   help="studies run at once (default: the cores, at most 2, with --quick; "
+                   "1 otherwise, so each study's own timings are not shared)")
     p.set_defaults(func=run)
+
+
+def _jobs(text: str) -> int:
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return value
 
 
 def checkout_root() -> Path:
@@ -79,21 +109,31 @@ def run(args) -> int:
     studies = _select(args.only)
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(root), env.get("PYTHONPATH")]))
-    records = []
-    for name, what, needs_data in studies:
+    jobs = args.jobs or (min(2, os.cpu_count() or 1) if args.quick else 1)
+    parallel = jobs > 1 and len(studies) > 1
+
+    def one(study) -> dict:
+        name, what, needs_data = study
         cmd = [sys.executable, "-m", f"experiments.{name}", "--out", str(out / name)]
         if args.quick:
             cmd.append("--quick")
-        print(f"[reproduce] {name}: {what}", file=sys.stderr, flush=True)
+        _say(f"[reproduce] {name}: {what}")
         t0 = time.perf_counter()
-        returncode, last = _run_teeing_stderr(cmd, root, env)
+        returncode, last = _run_teeing_stderr(cmd, root, env, tag=name if parallel else None)
         seconds = time.perf_counter() - t0
         status = "ok" if returncode == 0 else (
             "skipped (no recordings)" if needs_data and returncode == 2 else
             f"failed (exit {returncode}): {last}")
-        print(f"[reproduce] {name}: {status} in {seconds:.0f} s", file=sys.stderr, flush=True)
-        records.append(dict(name=name, what=what, status=status, seconds=seconds,
-                            folder=out / name))
+        _say(f"[reproduce] {name}: {status} in {seconds:.0f} s")
+        return dict(name=name, what=what, status=status, seconds=seconds, folder=out / name)
+
+    if parallel:
+        longest_first = sorted(studies, key=lambda st: -QUICK_SECONDS.get(st[0], 0))
+        with ThreadPoolExecutor(max_workers=jobs) as pool:
+            done = {r["name"]: r for r in pool.map(one, longest_first)}
+        records = [done[st[0]] for st in studies]
+    else:
+        records = [one(st) for st in studies]
     from dula_jax.files import write_atomic
 
     out.mkdir(parents=True, exist_ok=True)
@@ -104,16 +144,35 @@ def run(args) -> int:
                     for r in records) else 1
 
 
-def _run_teeing_stderr(cmd, cwd, env) -> tuple[int, str]:
-    """Run ``cmd``; its stdout and stderr pass through (progress bars stay visible), and the
-    last non-empty stderr line is kept for the report."""
-    last = ""
-    with subprocess.Popen(cmd, cwd=cwd, env=env, stderr=subprocess.PIPE, text=True,
-                          errors="replace") as proc:
-        for line in proc.stderr:
-            sys.stderr.write(line)
-            if line.strip() and "\r" not in line:
-                last = line.strip()
+def _say(line: str) -> None:
+    with _STDERR_LOCK:
+        print(line, file=sys.stderr, flush=True)
+
+
+def _run_teeing_stderr(cmd, cwd, env, tag: str | None = None) -> tuple[int, str]:
+    """Run ``cmd``; its stdout passes through, and so does its stderr: as it comes (progress bars
+    stay live), or with ``tag`` line by line under that prefix, a progress bar's line as its
+    last state. The last non-empty stderr line is kept for the report."""
+    decode = codecs.getincrementaldecoder("utf-8")(errors="replace")
+    pending, last = "", ""
+    with subprocess.Popen(cmd, cwd=cwd, env=env, stderr=subprocess.PIPE) as proc:
+        while chunk := proc.stderr.read1(65536):
+            text = decode.decode(chunk)
+            if tag is None:
+                sys.stderr.write(text)
+                sys.stderr.flush()
+            *lines, pending = (pending + text).split("\n")
+            for line in lines:
+                final = line.rsplit("\r", 1)[-1].strip()
+                if final:
+                    last = final
+                    if tag is not None:
+                        _say(f"[{tag}] {final}")
+        final = (pending + decode.decode(b"", final=True)).rsplit("\r", 1)[-1].strip()
+        if final:
+            last = final
+            if tag is not None:
+                _say(f"[{tag}] {final}")
     return proc.returncode, last
 
 

@@ -7,9 +7,15 @@ import os
 
 
 def use_compilation_cache() -> None:
-    """Turn on JAX's persistent compilation cache for this process (before the first compile)."""
+    """Turn on JAX's persistent compilation cache for this process (before the first compile).
+
+    A cache configured already (``JAX_COMPILATION_CACHE_DIR``, or a caller such as the test
+    suite, which keeps every program however short its compile) is left as it is.
+    """
     import jax
 
+    if jax.config.jax_compilation_cache_dir:
+        return
     path = os.environ.get("DULA_JAX_CACHE_DIR", os.path.join(
         os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "dula-jax", "xla"))
     if path:

@@ -40,6 +40,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="the filter's calibration variants (all, or those named) on ADL001 "
                          "only -> calibration_grid.json / .md")
     args = ap.parse_args(argv)
+    from ..common.cache import use_compilation_cache
+
+    use_compilation_cache()
 
     from ..common.data import DataUnavailable, ue_adl_dir
     from .recording import MocapError

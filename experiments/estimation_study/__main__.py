@@ -41,6 +41,9 @@ def main(argv=None) -> int:
                     help="only the rest-posture filters, their calibration -> calibration.json "
                          "/ .md / reliability.png (the study's other files are left alone)")
     args = ap.parse_args(argv)
+    from ..common.cache import use_compilation_cache
+
+    use_compilation_cache()
     if args.calibration_only:
         from .run import run_calibration
 

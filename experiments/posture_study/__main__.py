@@ -24,6 +24,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-mocap", action="store_true", help="synthetic trials only")
     args = ap.parse_args(argv)
+    from ..common.cache import use_compilation_cache
+
+    use_compilation_cache()
 
     from ..common.data import DataUnavailable, ue_adl_dir
     from .report import markdown, write_outputs
