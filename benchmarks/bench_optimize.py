@@ -253,8 +253,8 @@ def main(argv=None) -> None:
                                                      init_std=init_std).q
         return one
 
-    def sqp(risk, score_fn=exact, n_iters=20, module=O):
-        cfg = module.GradientConfig(n_iters=n_iters)
+    def sqp(risk, score_fn=exact, n_iters=20, module=O, **search):
+        cfg = module.GradientConfig(n_iters=n_iters, **search)
         return lambda k, q, t: module.optimize_posture_gradient(  # noqa: E731
             q, params, t, risk, cfg, score_fn=score_fn).q
 
@@ -267,7 +267,10 @@ def main(argv=None) -> None:
     # question: the default, DULA without continuation / certification, the two quadratics.
     methods["CEM on RULA, N=10000 x 30 (paper)"] = (cem(10_000), n_sub)
     methods["CEM on RULA, N=2000 x 30"] = (cem(2000), n_sub)
-    methods["SQP on DULA 40>10>1, certified (default)"] = (
+    methods["SQP on DULA 40>10>1, certified, searched (recommended)"] = (
+        sqp(continuation, n_iters=O.DULA_CONTINUATION_ITERS,
+            search_rounds=O.DULA_SEARCH_ROUNDS), n)
+    methods["SQP on DULA 40>10>1, certified, no search"] = (
         sqp(continuation, n_iters=O.DULA_CONTINUATION_ITERS), n)
     methods["SQP on DULA 40>10>1 x 20, certified"] = (sqp(continuation), n)
     if args.baseline:

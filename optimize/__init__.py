@@ -10,6 +10,7 @@ from ._cem import CEMConfig, CEMState, cem_init, cem_minimize, cem_update
 from ._gradient import (
     DULA_CONTINUATION,
     DULA_CONTINUATION_ITERS,
+    DULA_SEARCH_ROUNDS,
     GradientConfig,
     GradientResult,
     optimize_posture_gradient,
@@ -44,6 +45,7 @@ from ._surrogates import busch_reba_quadratic, rahal_rula_quadratic
 __all__ = [
     "DULA_CONTINUATION",
     "DULA_CONTINUATION_ITERS",
+    "DULA_SEARCH_ROUNDS",
     "ALConfig",
     "ALResult",
     "CEMConfig",

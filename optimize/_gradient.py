@@ -35,6 +35,18 @@ constraints (:func:`optimize.is_feasible`) and scored with ``score_fn``; the res
 feasible iterate of lowest score (the earliest among equals). With ``score_fn=None`` the score is
 the last risk function. So the result is never worse by ``score_fn`` than a feasible start.
 
+Search on the pose manifold. The score that matters is piecewise constant (exact RULA's grand
+score), and a descent on the smooth risk stops on a plateau of it; the reachable postures form
+a 4-dimensional manifold (10 joints, a 6-dimensional grip pose) on which other plateaus lie
+near. With ``search_rounds > 0`` the certified result is refined by a deterministic pattern
+search on that manifold (a compass search, Kolda, Lewis & Torczon, SIAM Review 45(3), 2003,
+carried out in the null space of the pose residual's Jacobian): each round steps from the
+incumbent along ``search_directions`` fixed unit directions of the Jacobian's null space, of
+length ``search_radius`` halved every round, brings each trial back onto the manifold by two
+Gauss-Newton steps on the pose residual, and keeps the feasible trial of lowest score when it
+is lower than the incumbent's. The result stays the feasible point of lowest score found, so
+the search never makes it worse; it evaluates ``score_fn`` only (no gradient).
+
 Continuation. ``risk_fn`` may be a sequence of risk functions, e.g. DULA widened 40x, then 10x,
 then the trained DULA; each stage runs its ``n_iters`` iterations (one count for every stage, or
 one per stage) warm-started from the last iterate of the previous one (the BFGS model and trust
@@ -71,6 +83,7 @@ from ._posture import (
     is_feasible,
     min_norm_joint_velocity,
     pose_error,
+    pose_residual,
     velocity_ratio,
 )
 
@@ -79,6 +92,10 @@ from ._posture import (
 # benchmarks/README.md, "Posture optimisation".
 DULA_CONTINUATION = (40.0, 10.0, 1.0)
 DULA_CONTINUATION_ITERS = (16, 4, 4)
+# The recommended rounds of the manifold search after it (``GradientConfig(search_rounds=...)``,
+# with the default 32 directions and 1 rad first step), chosen on problems of another seed than
+# benchmarks/bench_optimize.py's (benchmarks/README.md, "Posture optimisation").
+DULA_SEARCH_ROUNDS = 3
 
 
 @jax.tree_util.register_dataclass
@@ -102,6 +119,10 @@ class GradientConfig:
             ``(1 + feasibility_rtol) * epsilon``, >= 0 (the SQP approaches an active
             constraint to rounding, from either side).
         velocity_sharpness: ``kappa`` of the smooth maximum in the velocity constraint, > 0.
+        search_rounds: rounds of the pattern search on the pose manifold after the SQP (module
+            docstring), static, >= 0; 0 (the default) turns it off.
+        search_directions: trial directions per round, static, >= 1.
+        search_radius: the first round's step length in rad (halved every round), > 0.
     """
 
     n_iters: int | tuple[int, ...] = dataclasses.field(default=30, metadata=dict(static=True))
@@ -113,6 +134,9 @@ class GradientConfig:
     task_curvature: float | Array = 0.05
     feasibility_rtol: float | Array = 1e-6
     velocity_sharpness: float | Array = 20.0
+    search_rounds: int = dataclasses.field(default=0, metadata=dict(static=True))
+    search_directions: int = dataclasses.field(default=32, metadata=dict(static=True))
+    search_radius: float | Array = 1.0
 
     def __post_init__(self):
         if isinstance(self.n_iters, tuple):
@@ -123,7 +147,10 @@ class GradientConfig:
                 check_count("GradientConfig", "n_iters", count)
         else:
             check_count("GradientConfig", "n_iters", self.n_iters)
-        for name in ("max_step", "initial_curvature", "merit_weight", "velocity_sharpness"):
+        check_count("GradientConfig", "search_rounds", self.search_rounds, minimum=0)
+        check_count("GradientConfig", "search_directions", self.search_directions)
+        for name in ("max_step", "initial_curvature", "merit_weight", "velocity_sharpness",
+                     "search_radius"):
             check_number("GradientConfig", name, getattr(self, name))
         for name in ("regularization", "validity_weight", "feasibility_rtol", "task_curvature"):
             check_number("GradientConfig", name, getattr(self, name), strict=False)
@@ -227,6 +254,52 @@ def _bfgs(b, s, y):
     ok = (sbs > 1e-20) & (sr > 1e-20)
     new = b - jnp.outer(bs, bs) / jnp.where(ok, sbs, 1.0) + jnp.outer(r, r) / jnp.where(ok, sr, 1.0)
     return jnp.where(ok, new, b)
+
+
+_NULL_DIM = K.N_JOINTS - 6  # the grip pose fixes 6 of the 10 joints' directions
+_SEARCH_PROJECTIONS = 2  # Gauss-Newton steps back onto the pose manifold per trial
+
+
+def _search_directions(n: int) -> np.ndarray:
+    """``n`` fixed unit directions in the null-space coordinates, (n, 4): a constant design
+    (normal draws of a fixed seed, normalised), so the search is deterministic."""
+    z = np.random.default_rng(0).standard_normal((n, _NULL_DIM))
+    return z / np.linalg.norm(z, axis=1, keepdims=True)
+
+
+def _manifold_search(q, score, params, target, score_of, config: GradientConfig, lo, hi):
+    """The pattern search on the pose manifold (module docstring) from ``q`` of certified
+    ``score`` (inf: none feasible yet): the feasible point of lowest score found.
+
+    One singular value decomposition of the pose residual's Jacobian per round, at the
+    incumbent, gives both the null space the trials step in and the pseudo-inverse their
+    Gauss-Newton steps back use (a chord method: the Jacobian is not re-evaluated at the
+    trials, so a trial costs residuals only, not a linear solve)."""
+    dtype = q.dtype
+    dirs = jnp.asarray(_search_directions(config.search_directions), dtype)
+    rank = K.N_JOINTS - _NULL_DIM
+    lo, hi = lo[None], hi[None]  # the trials are rows
+
+    def one_round(carry, radius):
+        q, score = carry
+        _, jres = pose_linearization(q, params, target)
+        u, sv, vt = jnp.linalg.svd(jres.astype(dtype), full_matrices=False)
+        pinv = (vt[:rank].T / sv[None, :rank]) @ u[:, :rank].T
+        trial = jnp.clip(q[None] + radius * (dirs @ vt[rank:]), lo, hi)
+        for _ in range(_SEARCH_PROJECTIONS):
+            r = jax.vmap(lambda x: pose_residual(x, params, target))(trial).astype(dtype)
+            trial = jnp.clip(trial - r @ pinv.T, lo, hi)
+        scores = jax.vmap(lambda x: jnp.asarray(score_of(x), dtype))(trial)
+        ok = jax.vmap(lambda x: is_feasible(x, params, target, config.feasibility_rtol))(trial)
+        scores = jnp.where(ok, scores, jnp.inf)
+        j = jnp.argmin(scores)
+        better = scores[j] < score
+        return (jnp.where(better, trial[j], q), jnp.where(better, scores[j], score)), None
+
+    radii = jnp.asarray(config.search_radius, dtype) * 0.5 ** jnp.arange(
+        config.search_rounds, dtype=dtype)
+    (q, _), _ = jax.lax.scan(one_round, (q, score), radii)
+    return q
 
 
 def optimize_posture_gradient(
@@ -396,6 +469,8 @@ def optimize_posture_gradient(
     q_last, lam, (best_q, best_score) = state[0], state[8], state[10]
     found = jnp.isfinite(best_score)
     q = jnp.where(found, best_q, q_last)
+    if config.search_rounds:
+        q = _manifold_search(q, best_score, params, target, score_of, config, lo, hi)
     return GradientResult(
         q=q,
         risk=jnp.asarray(risk_fns[-1](q), dtype),
