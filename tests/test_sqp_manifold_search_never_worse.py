@@ -9,22 +9,18 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import dula_jax as D
 import kinematics as K
 import optimize as O
 from optimize._gradient import _search_directions
-from tests.test_sqp_on_dula_is_feasible_without_recompiling import P, _exact, _problems
+from tests.test_sqp_on_dula_is_feasible_without_recompiling import (  # noqa: F401
+    P,
+    _exact,
+    _problems,
+    solve,  # the jitted vmapped solver on the default DULA, a module fixture
+)
 
 
-@pytest.fixture(scope="module")
-def solve():
-    dula = D.load_dula()
-    return jax.jit(jax.vmap(
-        lambda q, t, cfg: O.optimize_posture_gradient(q, P, t, dula, cfg, score_fn=_exact),
-        in_axes=(0, 0, None)))
-
-
-def test_search_is_feasible_never_worse_and_lower_on_average(rng, solve):
+def test_search_is_feasible_never_worse_and_lower_on_average(rng, solve):  # noqa: F811
     qs, targets = _problems(rng, 8)
     plain = solve(qs, targets, O.GradientConfig(n_iters=8))
     searched = solve(qs, targets, O.GradientConfig(n_iters=8, search_rounds=3))
