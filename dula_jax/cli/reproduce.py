@@ -1,4 +1,4 @@
-"""``dula reproduce [--quick] [--out DIR]``: every study of the project, then one report.
+"""``dula reproduce [--quick] [--out DIR] [--only A,B] [--jobs N]``: every study, one report.
 
 Runs the studies in ``experiments/``, each as ``python -m experiments.NAME`` in its own process
 (a study that fails is reported and the others still run), each writing into ``OUT/NAME/``, and
