@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import sys
+import threading
 
 from dula_jax.cli import main
 from dula_jax.cli import reproduce as R
@@ -60,9 +61,14 @@ def test_unknown_study_is_one_line(capsys):
 
 def test_jobs_run_the_longest_first_and_report_in_study_order(tmp_path, monkeypatch, capsys):
     started = []
+    # The first two studies wait for each other: they must run at the same time (two jobs), and
+    # a third cannot start before one of them ends.
+    both_running = threading.Barrier(2, timeout=30)
 
     def recording_run(cmd, cwd, env, tag=None):
         started.append((cmd[2].split(".")[-1], tag))
+        if tag is not None and len(started) <= 2:
+            both_running.wait()
         return fake_run(cmd, cwd, env, tag)
 
     monkeypatch.setattr(R, "_run_teeing_stderr", recording_run)
