@@ -17,6 +17,7 @@ round, and the rounds with each other, before calling a difference real.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shlex
 import subprocess
@@ -29,6 +30,31 @@ from pathlib import Path
 def _git(*args: str, cwd: Path) -> str:
     return subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True,
                           text=True).stdout.strip()
+
+
+def current_label(here: Path) -> str:
+    """``current <short HEAD>``, with `` + changes`` when tracked files differ from it."""
+    head = _git("rev-parse", "--short", "HEAD", cwd=here)
+    dirty = bool(_git("status", "--porcelain", "--untracked-files=no", cwd=here))
+    return f"current {head}{' + changes' if dirty else ''}"
+
+
+@contextlib.contextmanager
+def base_worktree(rev: str):
+    """``(checkout root, short commit of rev, a temporary detached worktree of rev)``; the
+    worktree is removed at the end, also after an error or an interrupt."""
+    here = Path(_git("rev-parse", "--show-toplevel", cwd=Path(__file__).resolve().parent))
+    try:
+        base = _git("rev-parse", "--short", rev + "^{commit}", cwd=here)
+    except subprocess.CalledProcessError:
+        raise SystemExit(f"--base: {rev!r} is not a commit of this repository") from None
+    with tempfile.TemporaryDirectory(prefix="bench-base-") as tmp:
+        tree = Path(tmp) / "tree"
+        _git("worktree", "add", "--detach", str(tree), base, cwd=here)
+        try:
+            yield here, base, tree
+        finally:
+            _git("worktree", "remove", "--force", str(tree), cwd=here)
 
 
 def _run(tree: Path, label: str, words: list[str]) -> None:
@@ -56,26 +82,17 @@ def main() -> int:
                     help='script names under benchmarks/, each optionally with its arguments, '
                          'e.g. "bench_rula.py --rows 1500000"')
     args = ap.parse_args()
-    here = Path(_git("rev-parse", "--show-toplevel", cwd=Path(__file__).resolve().parent))
-    base = _git("rev-parse", "--short", args.base + "^{commit}", cwd=here)
-    head = _git("rev-parse", "--short", "HEAD", cwd=here)
-    dirty = bool(_git("status", "--porcelain", "--untracked-files=no", cwd=here))
-    labels = {"base": f"base {base}", "current": f"current {head}{' + changes' if dirty else ''}"}
     specs = [shlex.split(b) for b in args.benchmarks]
-    print(f"# {labels['base']} vs {labels['current']}; {args.rounds} round(s); "
-          f"{sys.executable}; load average {os.getloadavg()[0]:.1f}\n", flush=True)
-    with tempfile.TemporaryDirectory(prefix="bench-base-") as tmp:
-        base_tree = Path(tmp) / "tree"
-        _git("worktree", "add", "--detach", str(base_tree), base, cwd=here)
-        try:
-            trees = {"base": base_tree, "current": here}
-            for r in range(args.rounds):
-                order = ("base", "current") if r % 2 == 0 else ("current", "base")
-                for words in specs:
-                    for which in order:
-                        _run(trees[which], f"{labels[which]} (round {r + 1})", words)
-        finally:
-            _git("worktree", "remove", "--force", str(base_tree), cwd=here)
+    with base_worktree(args.base) as (here, base, base_tree):
+        labels = {"base": f"base {base}", "current": current_label(here)}
+        print(f"# {labels['base']} vs {labels['current']}; {args.rounds} round(s); "
+              f"{sys.executable}; load average {os.getloadavg()[0]:.1f}\n", flush=True)
+        trees = {"base": base_tree, "current": here}
+        for r in range(args.rounds):
+            order = ("base", "current") if r % 2 == 0 else ("current", "base")
+            for words in specs:
+                for which in order:
+                    _run(trees[which], f"{labels[which]} (round {r + 1})", words)
     print(f"# load average at the end {os.getloadavg()[0]:.1f}")
     return 0
 

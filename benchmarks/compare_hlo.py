@@ -6,9 +6,10 @@ the current tree, side by side, for the hot programs the benchmarks time.
 A timing comparison on a shared 2-core machine moves 10-20% between rounds; when a change only
 reorganises Python (a ``jax.jit`` around a helper that is then inlined into its callers) the
 sharper question is whether XLA compiles the same program. Each program is lowered and compiled
-in a fresh process per tree (the base checked out into a temporary ``git worktree``, removed at
-the end), its optimised HLO text normalised (metadata, source locations, instruction and
-parameter names dropped; instruction lines sorted) and the two compared. Programs, float32:
+in a fresh process per tree (the base checked out into a temporary ``git worktree`` by
+``compare.base_worktree``, removed at the end), its optimised HLO text normalised (metadata,
+source locations, instruction and parameter names dropped; instruction lines sorted) and the
+two compared. Programs, float32:
 
 - ``rula``: ``jit(score_joints(q).grand)`` on (1000, 10) postures (bench_rula's path);
 - ``valid``: ``jit(vmap(is_valid))`` on (1000, 10);
@@ -27,10 +28,9 @@ import os
 import re
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from compare import base_worktree, current_label
 
 _DUMP = r'''
 import sys, jax, jax.numpy as jnp
@@ -87,23 +87,15 @@ def main(argv=None) -> int:
     unknown = set(programs) - {"rula", "valid", "pf"}
     if unknown:
         ap.error(f"--programs: unknown {sorted(unknown)} (choose from rula, valid, pf)")
-    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, check=True,
-                          capture_output=True, text=True).stdout.strip()
     differ = False
-    with tempfile.TemporaryDirectory() as tmp:
-        base = Path(tmp) / "base"
-        subprocess.run(["git", "worktree", "add", "-q", "--detach", str(base), args.base],
-                       cwd=ROOT, check=True)
-        try:
-            for program in programs:
-                a, b = normalise(dump(ROOT, program)), normalise(dump(base, program))
-                n = sum(1 for d in difflib.ndiff(a, b) if d[:1] in "+-")
-                differ |= n > 0
-                print(f"{program:6s} current {head} {len(a)} lines, base {args.base} "
-                      f"{len(b)} lines: {n} differ", flush=True)
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(base)], cwd=ROOT,
-                           check=False)
+    with base_worktree(args.base) as (here, base, base_tree):
+        label = current_label(here)
+        for program in programs:
+            a, b = normalise(dump(here, program)), normalise(dump(base_tree, program))
+            n = sum(1 for d in difflib.ndiff(a, b) if d[:1] in "+-")
+            differ |= n > 0
+            print(f"{program:6s} {label} {len(a)} lines, base {base} {len(b)} lines: "
+                  f"{n} differ", flush=True)
     return 1 if differ else 0
 
 
