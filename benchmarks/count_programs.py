@@ -65,6 +65,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description="Print the counts the plugin wrote.")
     ap.add_argument("--top", type=int, default=40)
     args = ap.parse_args()
+    if args.top < 1:
+        ap.error(f"--top must be at least 1, got {args.top}")
     rows = [r for path in glob.glob(f"{OUT}.*") for r in json.loads(Path(path).read_text())]
     if not rows:
         raise SystemExit(f"no {OUT}.* files: run pytest with -p count_programs first")

@@ -155,6 +155,16 @@ def _run_teeing_stderr(cmd, cwd, env, tag: str | None = None) -> tuple[int, str]
     last state. The last non-empty stderr line is kept for the report."""
     decode = codecs.getincrementaldecoder("utf-8")(errors="replace")
     pending, last = "", ""
+
+    def finished(lines):
+        nonlocal last
+        for line in lines:
+            final = line.rsplit("\r", 1)[-1].strip()  # a progress bar's last state
+            if final:
+                last = final
+                if tag is not None:
+                    _say(f"[{tag}] {final}")
+
     with subprocess.Popen(cmd, cwd=cwd, env=env, stderr=subprocess.PIPE) as proc:
         while chunk := proc.stderr.read1(65536):
             text = decode.decode(chunk)
@@ -162,17 +172,8 @@ def _run_teeing_stderr(cmd, cwd, env, tag: str | None = None) -> tuple[int, str]
                 sys.stderr.write(text)
                 sys.stderr.flush()
             *lines, pending = (pending + text).split("\n")
-            for line in lines:
-                final = line.rsplit("\r", 1)[-1].strip()
-                if final:
-                    last = final
-                    if tag is not None:
-                        _say(f"[{tag}] {final}")
-        final = (pending + decode.decode(b"", final=True)).rsplit("\r", 1)[-1].strip()
-        if final:
-            last = final
-            if tag is not None:
-                _say(f"[{tag}] {final}")
+            finished(lines)
+        finished([pending + decode.decode(b"", final=True)])
     return proc.returncode, last
 
 
