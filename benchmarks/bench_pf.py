@@ -19,8 +19,11 @@ unless ``--risk``. Goal: 20x real time (2,000 steps/s) with 5,000 particles.
 
 ``--floor``: the cost of the calibration's spread floor: ``WORKING_POSTURE_FILTER`` without
 its spread floor (``spread=None``, the shipped filter before it) beside the shipped filter
-(with ``NullSpaceSpread``), fusion on, in alternating fresh processes (twice each; the better
-of each pair is kept), with the machine's load (``uptime``) before and after.
+(with ``NullSpaceSpread``), fusion on, in alternating fresh processes (``--rounds``, default 4,
+each; the best and the median of each are printed: on this project's shared 2-core machines a
+fresh process runs the same program either at full speed or about 1.4x slower for its whole
+life, so the best is the program's speed and the median says how often), with the machine's
+load (``uptime``) before and after.
 
 ``--stream``: per-sample latency of ``estimation.StreamingEstimator.push`` (one sample in, the
 posterior mean, spread and RULA distribution back on the host) after compilation, p50 and p99
@@ -34,6 +37,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import time
@@ -237,24 +241,25 @@ def _floor(args) -> int:
     print(f"uptime before: {uptime()}")
     labels = {"working": "without the floor", "working_floor": "with the floor (shipped)"}
     for n in args.particles:
-        best = {}
-        for _ in range(2):
+        runs = {impl: [] for impl in labels}
+        for _ in range(args.rounds):
             for impl in labels:
                 cmd = [sys.executable, __file__, "--worker", str(n), "--steps", str(args.steps),
                        "--impl", impl] + (["--risk"] if args.risk else [])
                 out = subprocess.run(cmd, env=dict(os.environ, XLA_FLAGS=""),
                                      capture_output=True, text=True, check=True)
-                r = json.loads(out.stdout.strip().splitlines()[-1])
-                if r["steps_per_s"] > best.get(impl, {"steps_per_s": 0.0})["steps_per_s"]:
-                    best[impl] = r
+                runs[impl].append(json.loads(out.stdout.strip().splitlines()[-1]))
+        best = {impl: max(r, key=lambda x: x["steps_per_s"]) for impl, r in runs.items()}
         base = best["working"]["steps_per_s"]
         print(f"{n} particles, {args.steps} steps, float32, risk histogram: {args.risk}; "
-              f"steps/s wall (steps per CPU-second), RTF at 100 Hz")
+              f"steps/s wall (steps per CPU-second), RTF at 100 Hz, best of {args.rounds} "
+              f"processes (median)")
         for impl, label in labels.items():
             r = best[impl]
+            med = statistics.median(x["steps_per_s"] for x in runs[impl])
             print(f"  {label:>26}: {r['steps_per_s']:.0f} ({r['steps_per_cpu_s']:.0f}) "
-                  f"RTF {r['steps_per_s'] / RATE_HZ:.1f}x, {r['steps_per_s'] / base:.2f} of "
-                  f"the filter without the floor")
+                  f"RTF {r['steps_per_s'] / RATE_HZ:.1f}x ({med / RATE_HZ:.1f}x), "
+                  f"{r['steps_per_s'] / base:.2f} of the filter without the floor")
     print(f"uptime after: {uptime()}")
     return 0
 
@@ -274,6 +279,8 @@ def main() -> int:
     ap.add_argument("--stream-samples", type=int, default=10000)
     ap.add_argument("--floor", action="store_true",
                     help="the spread floor's cost beside the filter without it (docstring)")
+    ap.add_argument("--rounds", type=int, default=4,
+                    help="--floor: fresh processes per program (default 4)")
     ap.add_argument("--worker", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--impl", default="fused", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -283,6 +290,8 @@ def main() -> int:
         print(json.dumps(_worker(args.worker, args.steps, args.risk, args.impl)))
         return 0
     if args.floor:
+        if args.rounds < 1:
+            ap.error(f"--rounds must be at least 1, got {args.rounds}")
         return _floor(args)
     load_before = os.getloadavg()[0]
     rows = []

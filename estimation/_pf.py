@@ -58,7 +58,7 @@ from ._smc import (
     systematic_resample,
     weighted_quantiles,
 )
-from ._spread import NullSpaceSpread, check_spread, spread_floor
+from ._spread import NullSpaceSpread, check_spread, floor_variance, spread_jitter
 from ._xla import no_fusion_emitters
 
 N_RISK_BINS = 7  # RULA grand scores 1..7
@@ -114,13 +114,14 @@ class ParticleFilterConfig:
             separate from ``restoring.rest_posture``. Needs the grip model and a first observation
             (``run_particle_filter`` and ``filter_init`` have one; ``pf_init`` does not).
         spread: None (default: the cloud's own spread is reported) or a ``NullSpaceSpread``:
-            the reported posterior (``std``, ``quantiles``, ``risk_histogram``) is a resampled
-            copy of the cloud with its spread along the directions the grip pose leaves free
-            raised to at least the floor's ``std`` (``estimation._spread``: zero-mean jitter
-            along the null space of the grip Jacobian, sized from the copy's own covariance
-            there). The bootstrap cloud collapses along those directions; the floor makes the
-            reported spread honest there. The mean, the MAP and the cloud the filter carries
-            are unchanged. Needs the grip model.
+            the reported posterior (``std``, ``quantiles``, ``risk_histogram``) has its spread
+            along the directions the grip pose leaves free (the null space of the grip
+            Jacobian) raised to at least the floor's ``std`` (``estimation._spread``): ``std``
+            gets the variance that adds, exactly; the quantiles and RULA distribution are
+            those of the cloud jittered there toward the floor, drawn only when asked for
+            (``risk_fn`` or ``quantile_levels``). The bootstrap cloud collapses along those
+            directions; the floor makes the reported spread honest there. The mean, the MAP
+            and the cloud the filter carries are unchanged. Needs the grip model.
         quantile_levels: levels in (0, 1) (static tuple) at which every step reports the
             weighted quantiles of each joint over the cloud (``ParticleFilterOutput.quantiles``,
             e.g. ``(0.05, 0.25, 0.75, 0.95)`` for the central 50% and 90% intervals); the
@@ -217,16 +218,16 @@ class ParticleFilterOutput:
         mean_qdot: weighted mean joint velocity (rad/s), (10,).
         map: the highest-weighted particle's posture (the cloud's MAP estimate) (rad), (10,).
         std: standard deviation per joint of the reported posterior (rad), (10,): the
-            weighted cloud's, or with ``config.spread`` its copy with the spread floor. Without
-            the floor it is not a calibrated bound: the cloud collapses along the directions
+            weighted cloud's, with ``config.spread`` with the variance the spread floor adds
+            (exactly, ``estimation._spread``). Without the floor it is not a calibrated bound: the cloud collapses along the directions
             the hand pose leaves open, and in the synthetic study the truth was within 2 std of
             the mean for 7% (12-16% with the restoring force) of frame-joint pairs.
         ess: effective sample size before resampling, in [1, n_particles], ().
         risk_histogram: posterior probability of RULA grand score 1..7 (of the reported
             posterior), (7,); zeros without ``risk_fn``.
         quantiles: quantiles of each joint over the reported posterior (the weighted cloud,
-            or the spread floor's copy) at ``config.quantile_levels`` (rad), (n_levels, 10);
-            (0, 10) without levels.
+            or with the spread floor the cloud carried on, jittered toward the floor) at
+            ``config.quantile_levels`` (rad), (n_levels, 10); (0, 10) without levels.
         resampled: whether the cloud was resampled after this step, () bool.
         degenerate: every predicted particle had weight zero, the step was skipped, () bool.
         log_evidence: log p(z_t | z_1:t-1) up to the likelihood's constant, ().
@@ -382,19 +383,17 @@ def _moments(x, w):
 
 
 def _summary(x, log_weights, ess, resampled, degenerate, log_evidence, risk_fn, levels=(),
-             report=None):
-    """The posterior summary of the weighted cloud ``x`` (20, n_particles); with ``report``
-    (10, n_particles, equally weighted: the spread floor's copy) the postures' spread,
-    quantiles and RULA distribution are that copy's."""
+             report=None, added=None):
+    """The posterior summary of the weighted cloud ``x`` (20, n_particles). With the spread
+    floor, ``added`` (10,) is what it adds to each joint's variance (``floor_variance``) and
+    ``report`` (postures (10, n_particles), log-weights), where the quantiles or the RULA
+    distribution need one, its jittered cloud: those are that cloud's."""
     w = jnp.exp(log_weights)
     mean, std = _moments(x, w)
+    if added is not None:
+        std = std.at[:N_JOINTS].set(jnp.sqrt(std[:N_JOINTS] ** 2 + added))
     q = x[:N_JOINTS]
-    q_rep, lw_rep = q, log_weights
-    if report is not None:
-        n = log_weights.shape[0]
-        lw_rep = jnp.full_like(log_weights, -jnp.log(jnp.asarray(n, log_weights.dtype)))
-        q_rep = report
-        std = std.at[:N_JOINTS].set(_moments(q_rep, jnp.exp(lw_rep))[1])
+    q_rep, lw_rep = (q, log_weights) if report is None else report
     w_rep = jnp.exp(lw_rep)
     if risk_fn is None:
         hist = jnp.zeros((N_RISK_BINS,), x.dtype)
@@ -476,17 +475,21 @@ def _cloud_step(key, x, log_weights, obs, model, config):
         return cloud[:, idx], jnp.full_like(lw, -jnp.log(jnp.asarray(n, lw.dtype)))
 
     out_x, out_lw = jax.lax.cond(do_resample, resample, lambda a: a, (pred, new_lw))
-    report = None
+    report = added = None
     if config.spread is not None:
-        # The reported posterior (``_spread``): a resampled copy of the weighted cloud with the
-        # spread floor along the free directions; its own keys, so the filter draws what it drew
-        # without it, and the cloud carried on is untouched.
-        k_copy, k_floor = jax.random.split(jax.random.fold_in(k_pred, 1))
-        uniform = jnp.full_like(new_lw, -jnp.log(jnp.asarray(n, new_lw.dtype)))
-        copy = pred[:N_JOINTS][:, systematic_resample(k_copy, new_lw)]
-        report = spread_floor(k_floor, copy, uniform, model._params, model.noise, config.spread)
+        # The reported posterior (``_spread``): the spread floor along the free directions adds
+        # to the variance exactly; the quantiles and the RULA distribution, where asked for,
+        # are those of the carried cloud jittered toward the floor, with its own key (so the
+        # filter draws what it drew without it). The estimate and the carried cloud are untouched.
+        mean_q = (pred @ jnp.exp(new_lw))[:N_JOINTS]  # the summary's mean (one computation)
+        added, basis, target = floor_variance(pred[:N_JOINTS], new_lw, mean_q, model._params,
+                                              model.noise, config.spread)
+        if config.risk_fn is not None or config.quantile_levels:
+            jittered = spread_jitter(jax.random.fold_in(k_pred, 1), out_x[:N_JOINTS], out_lw,
+                                     basis, target)
+            report = (jittered, out_lw)
     out = _summary(pred, new_lw, ess, do_resample, degenerate, log_evidence, config.risk_fn,
-                   config.quantile_levels, report)
+                   config.quantile_levels, report, added)
     return out_x, out_lw, out
 
 

@@ -10,19 +10,22 @@ posterior standard deviations for only 7-16% of frame-joint pairs.
 
 ``NullSpaceSpread`` says how far a person's posture typically sits from the posture the filter
 tracks, per joint (``std``, rad), along what the hand does not show. It enters the posterior the
-filter *reports*, not its motion model: each step the weighted cloud is resampled into a copy,
-and ``spread_floor`` measures the copy's covariance ``C`` along the free directions ``N`` (the
-``n_free`` right singular vectors of the noise-whitened grip Jacobian at the copy's mean with the
-smallest singular values, ``hand_jacobian``), compares it with the target
-``T = N^T diag(std^2) N``, and adds zero-mean jitter along ``N`` with covariance ``(T - C)_+``
-(the positive part of the symmetric difference, by eigendecomposition). The reported spread,
-quantiles and RULA distribution are the copy's; the mean, the MAP and the cloud the filter
-carries on are untouched, so the estimate is exactly the filter's without the floor. The jitter
-is drawn so that, under the weights, it has mean exactly zero, covariance exactly
-``(T - C)_+`` and no correlation with the cloud's own free coordinates (``spread_jitter``): the
-mean and every coordinate outside ``N`` are kept, and the covariance along ``N`` becomes
-``C + (T - C)_+`` (``tests/test_spread_floor_sets_the_covariance_it_claims.py`` checks all
-three against NumPy).
+filter *reports*, not its motion model. Each step, at the weighted cloud's mean, the free
+directions ``N`` (the ``n_free`` right singular vectors of the noise-whitened grip Jacobian with
+the smallest singular values, ``hand_jacobian``), the cloud's weighted covariance along them
+``C`` and the target ``T = N^T diag(std^2) N`` give the covariance the floor adds, ``N (T - C)_+
+N^T`` (the positive part of the symmetric difference, by eigendecomposition), so that the
+covariance along ``N`` becomes ``C + (T - C)_+``. The reported ``std`` is the cloud's with that
+added to each joint's variance, computed exactly (``floor_variance``: one pass over the cloud
+and 4 x 4 algebra). The reported quantiles and RULA distribution need postures: only when a
+filter asks for them, the cloud it carries into the next step (resampled if it resampled) is
+jittered along ``N`` toward the same target (``spread_jitter``), drawn so that, under the
+weights, the jitter has mean exactly zero, covariance exactly ``(T - C')_+`` (``C'`` that
+cloud's covariance along ``N``) and no correlation with the cloud's own free coordinates: the
+mean and every coordinate outside ``N`` are kept, and the covariance along ``N`` becomes ``C' +
+(T - C')_+`` (``tests/test_spread_floor_sets_the_covariance_it_claims.py`` checks all three
+against NumPy, and ``floor_variance`` against a NumPy oracle). The mean, the MAP and the cloud
+the filter carries on are untouched, so the estimate is exactly the filter's without the floor.
 
 Why not in the motion model: ``N`` is only the tangent of a curved set of postures that fit the
 hand. Jitter of the whole missing spread in each prediction moved particles off that set, the
@@ -203,33 +206,46 @@ def spread_jitter(
     return x + lift @ eps - lift_b @ y - shift[:, None]
 
 
-def spread_floor(
-    key: Array,
+def floor_variance(
     q: Float[Array, "10 n_particles"],
     log_weights: Float[Array, "n_particles"],
+    mean: Float[Array, "10"],
     params: HumanParams,
     noise: ObservationNoise,
     spread: NullSpaceSpread,
-) -> Float[Array, "10 n_particles"]:
-    """The predicted postures with their spread along the free directions raised toward the floor.
+) -> tuple[Float[Array, "10"], Float[Array, "10 n_free"], Float[Array, "n_free n_free"]]:
+    """What the floor adds to each joint's variance, and its free directions and target.
 
-    ``spread_jitter`` along ``free_directions`` at the cloud's weighted mean, with target
-    ``N^T diag(spread.std^2) N`` (module docstring).
+    With ``N = free_directions(mean)``, the target ``T = N^T diag(spread.std^2) N`` and ``C``
+    the weighted covariance of the cloud's coordinates along ``N``, the floor adds covariance
+    ``N (T - C)_+ N^T`` (the positive part, by eigendecomposition) to the cloud's: the
+    variance of joint ``j`` grows by its diagonal entry ``j``. That is exactly what
+    ``spread_jitter`` adds along ``N`` to a cloud of covariance ``C`` there (its jitter is
+    uncorrelated with the coordinates along ``N``), so the reported ``std`` needs no jittered
+    cloud: one pass over the cloud for ``C`` and 4 x 4 algebra. (A jittered cloud's own
+    per-joint variance differs from it by a Monte Carlo term: the sample correlation of its
+    jitter with the cloud's coordinates outside ``N``.)
 
     Args:
-        key: PRNG key.
-        q: the predicted postures (rad), (10, n_particles).
+        q: the postures (rad), (10, n_particles).
         log_weights: their normalised log-weights, (n_particles,).
+        mean: their weighted mean (rad), (10,): the free directions are the grip Jacobian's
+            there.
         params: the person (the grip Jacobian).
         noise: the observation noise (the Jacobian's whitening).
         spread: the floor.
 
     Returns:
-        (10, n_particles).
+        ``(added, basis, target)``: the variance added per joint (rad^2), (10,), >= 0; the free
+        directions ``N``, (10, n_free), orthonormal; the target ``T``, (n_free, n_free).
     """
     dtype = q.dtype
     w = jnp.exp(log_weights).astype(dtype)
-    basis = free_directions(q @ w, params, noise, spread.n_free)
+    basis = free_directions(mean, params, noise, spread.n_free)
     std = jnp.broadcast_to(jnp.asarray(spread.std, dtype), (N_JOINTS,))
     target = (basis * (std * std)[:, None]).T @ basis
-    return spread_jitter(key, q, log_weights, basis, target)
+    y = basis.T @ (q - mean[:, None])  # (n_free, n_particles), weighted mean zero
+    diff = target - (y * w[None, :]) @ y.T
+    lam, vec = jnp.linalg.eigh(0.5 * (diff + diff.T))
+    lifted = basis @ vec  # (10, n_free): N V, so N (T - C)_+ N^T = lifted diag(lam_+) lifted^T
+    return (lifted * lifted) @ jnp.maximum(lam, 0.0), basis, target

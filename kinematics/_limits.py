@@ -82,15 +82,30 @@ def joint_limits(
 _ABD_CEILING_KNOTS_DEG = ((-30.0, 180.0), (0.0, 120.0), (70.0, 60.0))
 
 
-@jax.jit  # one program per shape (eagerly, jnp.interp runs as many small compiled operations)
+@jax.jit  # one program per shape (eagerly, the interpolation runs as many small operations)
 def shoulder_abduction_ceiling(rotation: Float[Array, "*batch"]) -> Float[Array, "*batch"]:
-    """Highest admissible shoulder abduction (rad) for a given shoulder rotation (rad)."""
-    xs = jnp.asarray([_d(k[0]) for k in _ABD_CEILING_KNOTS_DEG], jnp.asarray(rotation).dtype)
-    ys = jnp.asarray([_d(k[1]) for k in _ABD_CEILING_KNOTS_DEG], xs.dtype)
-    # jnp.interp holds the end values constant outside the knots, also at +-inf: a non-finite
-    # rotation has no ceiling (NaN), so it cannot pass for a valid or plausible posture.
+    """Highest admissible shoulder abduction (rad) for a given shoulder rotation (rad).
+
+    ``jnp.interp(rotation, xs, ys)`` of the knots, value for value (its segment choice and its
+    arithmetic, written out for the two segments): ``jnp.interp`` finds the segment by a
+    binary search that XLA's CPU backend compiles to a loop with gathers, a tenth of a filter
+    step's validity check at 5,000 particles. ``tests/test_joint_limits_and_validity.py``
+    compares the two.
+    """
     rotation = jnp.asarray(rotation)
-    return jnp.where(jnp.isfinite(rotation), jnp.interp(rotation, xs, ys), jnp.nan)
+    dtype = jnp.result_type(rotation, float)
+    xs = [jnp.asarray(_d(k[0]), dtype) for k in _ABD_CEILING_KNOTS_DEG]
+    ys = [jnp.asarray(_d(k[1]), dtype) for k in _ABD_CEILING_KNOTS_DEG]
+    x = rotation.astype(dtype)
+    upper = x >= xs[1]  # jnp.interp's segment: searchsorted(xs, x, "right") clipped to 1..2
+    x0, x1 = jnp.where(upper, xs[1], xs[0]), jnp.where(upper, xs[2], xs[1])
+    f0, f1 = jnp.where(upper, ys[1], ys[0]), jnp.where(upper, ys[2], ys[1])
+    f = f0 + ((x - x0) / (x1 - x0)) * (f1 - f0)
+    # Constant beyond the end knots, also at +-inf; a non-finite rotation has no ceiling (NaN),
+    # so it cannot pass for a valid or plausible posture.
+    f = jnp.where(x < xs[0], ys[0], f)
+    f = jnp.where(x > xs[2], ys[2], f)
+    return jnp.where(jnp.isfinite(x), f, jnp.nan)
 
 
 def _posture(q) -> Array:

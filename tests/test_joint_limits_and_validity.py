@@ -55,3 +55,23 @@ def test_penalty_is_tiny_inside_and_its_gradient_points_back_inside():
     assert float(K.validity_penalty(q, P)) > 1e-3
     g = jax.grad(lambda x: K.validity_penalty(x, P))(q)
     assert float(g[6]) > 0  # descending the penalty lowers the elbow angle
+
+
+def test_abduction_ceiling_is_jnp_interp_value_for_value():
+    # The ceiling is written out for its two segments; jnp.interp of the same knots is the
+    # oracle, bit for bit, in both precisions, at and around every knot and beyond the ends.
+    from kinematics._limits import _ABD_CEILING_KNOTS_DEG
+
+    for dtype in (jnp.float32, jnp.float64):
+        xs = jnp.asarray([d(k[0]) for k in _ABD_CEILING_KNOTS_DEG], dtype)
+        ys = jnp.asarray([d(k[1]) for k in _ABD_CEILING_KNOTS_DEG], dtype)
+        grid = np.linspace(-3.5, 3.5, 20001)
+        knots = np.asarray(xs, np.float64)
+        near = np.concatenate([np.nextafter(np.asarray(knots, dtype), s) for s in (-np.inf, np.inf)])
+        x = jnp.asarray(np.concatenate([grid, knots, near]), dtype)
+        got = np.asarray(K.shoulder_abduction_ceiling(x))
+        want = np.asarray(jnp.interp(x, xs, ys))
+        assert got.dtype == want.dtype == np.dtype(dtype)
+        np.testing.assert_array_equal(got, want)
+    edge = np.asarray(K.shoulder_abduction_ceiling(jnp.asarray([-np.inf, np.inf, np.nan])))
+    assert np.all(np.isnan(edge))

@@ -2,9 +2,12 @@
 
 ``spread_jitter`` against NumPy: the weighted mean and every coordinate outside the basis are
 kept, and the weighted covariance along the basis becomes ``C + f (T - C)_+``.
-``free_directions`` spans the grip Jacobian's null space. In the filter, the floor widens the
-reported spread by what it claims while the estimate and the cloud stay the filter's own; bad
-settings raise naming the field; a new ``std`` does not recompile.
+``free_directions`` spans the grip Jacobian's null space. ``floor_variance`` adds to each
+joint's variance what NumPy's eigendecomposition says the floor adds, and what the jitter adds
+to a cloud's covariance along the basis. In the filter, the floor widens the reported spread by
+what it claims while the estimate and the cloud stay the filter's own, the reported ``std`` is
+the same whether or not quantiles and RULA are asked for, and those come from the jittered
+cloud; bad settings raise naming the field; a new ``std`` does not recompile.
 """
 
 import dataclasses
@@ -23,7 +26,7 @@ from estimation import (
     simulate_observations,
 )
 from estimation._observation import ObservationNoise
-from estimation._spread import free_directions, spread_jitter
+from estimation._spread import floor_variance, free_directions, spread_jitter
 from kinematics import default_params, hand_jacobian, hand_pose
 from tests.conftest import assert_close
 from tests.test_pf_matches_kalman import LinearGaussianModel
@@ -66,6 +69,46 @@ def test_jitter_keeps_the_mean_and_sets_the_covariance(rng, case):
         assert_close(out, x, atol=0.0)
     else:
         assert np.abs(out - x).max() > 0.0
+
+
+@pytest.mark.parametrize("case", ["collapsed", "mixed", "wide"])
+def test_floor_variance_is_the_positive_part_along_the_free_directions(rng, case):
+    # NumPy oracle: N from NumPy's SVD of the whitened Jacobian at the mean, C the weighted
+    # covariance along N, the added variance diag(N (T - C)_+ N^T).
+    params, noise = default_params(), ObservationNoise()
+    n = 2000
+    scale = {"collapsed": 1e-3, "mixed": 0.1, "wide": 2.0}[case]
+    x = np.asarray(WORKING_POSTURE)[:, None] + scale * rng.normal(size=(10, n))
+    w = rng.gamma(2.0, size=n)
+    w /= w.sum()
+    m = x @ w
+    std = np.radians(np.arange(4.0, 24.0, 2.0))
+    added, basis, target = (np.asarray(a) for a in floor_variance(
+        jnp.asarray(x), jnp.log(jnp.asarray(w)), jnp.asarray(m), params, noise,
+        NullSpaceSpread(std=std)))
+    whiten = np.concatenate([np.full(3, 1 / noise.position), np.full(3, 1 / noise.orientation)])
+    vt = np.linalg.svd(whiten[:, None] * np.asarray(hand_jacobian(jnp.asarray(m), params)))[2]
+    n_np = vt[6:].T
+    # Same subspace (the basis within it may differ by a rotation, which the result does not).
+    assert_close(basis @ basis.T, n_np @ n_np.T, atol=1e-10)
+    t_np = n_np.T @ np.diag(std**2) @ n_np
+    c_np = _weighted_moments(x, w, n_np)[1]
+    want = np.diag(n_np @ _positive_part(t_np - c_np) @ n_np.T)
+    assert_close(added, want, atol=1e-12)
+    assert_close(target, basis.T @ np.diag(std**2) @ basis, atol=1e-14)
+    assert np.all(added >= 0)
+    if case == "collapsed":  # far below the target: T - C is added whole, nothing clipped
+        assert_close(added, np.diag(n_np @ (t_np - c_np) @ n_np.T), atol=1e-12)
+        assert float(np.max(np.abs(np.diag(n_np @ c_np @ n_np.T)))) < 1e-2 * added.min()
+    if case == "wide":  # wider than the target in every free direction: nothing is added
+        assert_close(added, np.zeros(10), atol=0.0)
+    # The jitter adds that much along N: the jittered cloud's covariance along N is C + (T-C)_+,
+    # and its variance outside N is the cloud's.
+    out = np.asarray(spread_jitter(jax.random.key(1), jnp.asarray(x), jnp.log(jnp.asarray(w)),
+                                   jnp.asarray(basis), jnp.asarray(target)))
+    c_out = _weighted_moments(out, w, basis)[1]
+    c_in = _weighted_moments(x, w, basis)[1]
+    assert_close(np.diag(basis @ (c_out - c_in) @ basis.T), added, atol=1e-10)
 
 
 def test_jitter_leaves_a_single_surviving_particle_alone():
@@ -146,6 +189,34 @@ def test_the_floor_widens_the_reported_spread_and_leaves_the_estimate_alone():
     err = np.linalg.norm(np.asarray(grip(on.mean))[-20:] - np.asarray(obs.position)[-20:],
                          axis=1)
     assert float(np.median(err)) < 0.01
+
+
+def test_the_reported_std_is_the_same_with_quantiles_and_risk_and_those_widen():
+    # Asking for quantiles and a risk distribution draws the jittered cloud; the reported
+    # std is the exact one either way, and the jittered quantiles widen with the floor.
+    n_steps, n = 40, 800
+    q_true = jnp.tile(jnp.asarray(WORKING_POSTURE), (n_steps, 1))
+    obs = simulate_observations(q_true, jnp.zeros_like(q_true), 0.01)
+    floor = dataclasses.replace(WORKING_POSTURE_FILTER, n_particles=n)
+    levels = (0.05, 0.95)
+    elbow_bands = lambda q: 1 + (q[6] > np.radians(80.0)).astype(jnp.int32)  # noqa: E731
+    asks = dataclasses.replace(floor, quantile_levels=levels, risk_fn=elbow_bands)
+    plain = dataclasses.replace(asks, spread=None)
+    _, only_std = run_particle_filter(jax.random.key(2), obs, config=floor)
+    _, full = run_particle_filter(jax.random.key(2), obs, config=asks)
+    _, none = run_particle_filter(jax.random.key(2), obs, config=plain)
+    assert_close(full.mean, only_std.mean, atol=0.0)
+    assert_close(full.std, only_std.std, atol=1e-12)
+    assert_close(full.mean, none.mean, atol=0.0)
+    assert np.all(np.asarray(only_std.risk_histogram) == 0)
+    assert_close(np.asarray(full.risk_histogram).sum(axis=1), np.ones(n_steps), atol=1e-9)
+    width = lambda out: np.asarray(out.quantiles[:, 1] - out.quantiles[:, 0])[-20:]  # noqa: E731
+    # A normal's central 90% is 3.29 sd wide: the jittered cloud's interval matches the exact
+    # std (the floor dominates the collapsed cloud along the free directions) ...
+    ratio = width(full) / (3.29 * np.asarray(full.std)[-20:])
+    assert 0.8 < float(np.median(ratio)) < 1.2, np.median(ratio, axis=0)
+    # ... and is wider than the cloud's own interval on the joints the floor reaches.
+    assert float(np.median(width(full) / width(none))) > 2.0
 
 
 def test_a_new_std_does_not_recompile():
