@@ -219,9 +219,10 @@ class ParticleFilterOutput:
         map: the highest-weighted particle's posture (the cloud's MAP estimate) (rad), (10,).
         std: standard deviation per joint of the reported posterior (rad), (10,): the
             weighted cloud's, with ``config.spread`` with the variance the spread floor adds
-            (exactly, ``estimation._spread``). Without the floor it is not a calibrated bound: the cloud collapses along the directions
-            the hand pose leaves open, and in the synthetic study the truth was within 2 std of
-            the mean for 7% (12-16% with the restoring force) of frame-joint pairs.
+            (exactly, ``estimation._spread``). Without the floor it is not a calibrated bound:
+            the cloud collapses along the directions the hand pose leaves open, and in the
+            synthetic study the truth was within 2 std of the mean for 7% (12-16% with the
+            restoring force) of frame-joint pairs.
         ess: effective sample size before resampling, in [1, n_particles], ().
         risk_histogram: posterior probability of RULA grand score 1..7 (of the reported
             posterior), (7,); zeros without ``risk_fn``.
