@@ -10,11 +10,13 @@ from __future__ import annotations
 import json
 
 import jax
+import numpy as np
 import pytest
 
 from experiments.estimation_generalisation import reaches, run
 from experiments.estimation_generalisation.__main__ import main, run_cli
 from experiments.estimation_generalisation.candidates import candidate_names
+from kinematics import JOINT_NAMES
 
 
 def _fake_fits(folder, pid, codes=(), progress=None):
@@ -41,9 +43,26 @@ def test_quick_run_chooses_before_the_held_out_run_and_writes_both(tmp_path, mon
     rec = held["summary"]["working"]["reaches"]
     assert rec["trials"] == 1 and rec["frames"] == run.QUICK["steps"]
     assert 0.0 <= rec["overall"]["median_deg"] <= rec["overall"]["upper_quartile_deg"]
+    assert set(rec["sd2_coverage_pct"]) == {*JOINT_NAMES, "overall"}
+    assert all(0.0 <= v <= 100.0 for v in rec["sd2_coverage_pct"].values())
     for name in ("tuning.md", "held_out.md", "tuning_deviations.png", "held_out_deviations.png"):
         assert (tmp_path / name).stat().st_size > 0
     assert "held-out sets" in (tmp_path / "held_out.md").read_text()
+    assert "working: 2-sd coverage per joint" in (tmp_path / "held_out.md").read_text()
+
+
+def test_sd2_coverage_counts_frames_within_two_sd_per_joint_and_pooled():
+    # A plain count per frame and joint is the oracle; the boundary (exactly 2 sd) is inside.
+    rng = np.random.default_rng(4)
+    devs = [np.abs(rng.normal(size=(50, 10))), np.abs(rng.normal(size=(30, 10)))]
+    stds = [rng.uniform(0.2, 1.5, size=(50, 10)), rng.uniform(0.2, 1.5, size=(30, 10))]
+    devs[0][0, 0] = 2.0 * stds[0][0, 0]
+    got = run.sd2_coverage(devs, stds)
+    d, s = np.concatenate(devs), np.concatenate(stds)
+    for j, name in enumerate(JOINT_NAMES):
+        want = 100.0 * sum(d[i, j] <= 2 * s[i, j] for i in range(len(d))) / len(d)
+        assert got[name] == pytest.approx(want, abs=1e-12)
+    assert got["overall"] == pytest.approx(100.0 * np.mean(d <= 2 * s), abs=1e-12)
 
 
 def test_choice_takes_the_lowest_worst_source_median_under_the_quartile_goal():

@@ -57,6 +57,21 @@ def markdown(record: dict) -> str:
         if heights:
             lines += ["", "UE_ADL replay by body height: " + ", ".join(
                 f"{h} m {v[MED]:.2f} / {v[Q3]:.2f}" for h, v in heights.items()) + "."]
+        covered = [s for s in done if "sd2_coverage_pct" in per[s]]
+        if covered:
+            lines += ["", f"## {name}: 2-sd coverage per joint (%)", "",
+                      "Share of frames whose true angle is within 2 reported posterior sd of "
+                      "the mean (the spread floor's std included). Goal of the calibration: "
+                      "85-98 on every joint.", "",
+                      "| joint | " + " | ".join(SOURCE_LABELS[s] for s in covered) + " |",
+                      "|---|" + "---|" * len(covered)]
+            for j in (*JOINT_NAMES, "overall"):
+                cells = []
+                for s in covered:
+                    v = per[s]["sd2_coverage_pct"][j]
+                    miss = j != "overall" and not 85.0 <= round(v) <= 98.0
+                    cells.append(f"**{v:.0f}**" if miss else f"{v:.0f}")
+                lines.append(f"| {j} | " + " | ".join(cells) + " |")
     learned = record["learned_from_adl001"]
     lines += ["", "## Learned from ADL001", "",
               "Rest posture (per-joint median, deg): "

@@ -28,6 +28,7 @@ from tqdm import tqdm  # noqa: E402
 from estimation import ParticleFilterConfig, run_particle_filter  # noqa: E402
 from kinematics import JOINT_NAMES  # noqa: E402
 
+from ..common.calibration import sd_coverage  # noqa: E402
 from ..common.data import ue_adl_dir  # noqa: E402
 from ..common.report import per_joint_list, to_json, write_files  # noqa: E402
 from ..common.statistics import deviation_stats  # noqa: E402
@@ -61,25 +62,38 @@ QUICK = {"trials": 1, "adl_codes": 2, "heights": HEIGHTS[1:2], "steps": 200, "pa
 
 
 def evaluate(config_for: Callable[[Trial], ParticleFilterConfig], trials: list[Trial], key,
-             steps: int | None = None, desc: str = "") -> list[np.ndarray]:
-    """Absolute deviation (deg, (n, 10)) of the filter's posterior mean per trial; trial ``i``
-    gets ``fold_in(key, i)``; ``steps`` cuts every trial (quick runs)."""
-    devs = []
+             steps: int | None = None, desc: str = "") -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Per trial, the absolute deviation (deg, (n, 10)) of the filter's posterior mean and its
+    reported std (deg, (n, 10)); trial ``i`` gets ``fold_in(key, i)``; ``steps`` cuts every
+    trial (quick runs)."""
+    devs, stds = [], []
     for i, tr in enumerate(tqdm(trials, desc=desc, leave=False)):
         obs, q = tr.obs, tr.q
         if steps is not None:
             obs, q = jax.tree.map(lambda a: a[:steps], obs), q[:steps]
         _, out = run_particle_filter(jax.random.fold_in(key, i), obs, tr.params, config_for(tr))
         devs.append(np.degrees(np.abs(np.asarray(out.mean)[: q.shape[0]] - q)))
-    return devs
+        stds.append(np.degrees(np.asarray(out.std)[: q.shape[0]]))
+    return devs, stds
 
 
 def _stats(devs: list[np.ndarray]) -> dict:
     return deviation_stats(np.concatenate(devs), JOINT_NAMES, STAT_KEYS)
 
 
-def source_record(trials: list[Trial], devs: list[np.ndarray], seconds: float) -> dict:
-    """Statistics of one candidate on one source: pooled, per joint, per trial, per height."""
+def sd2_coverage(devs: list[np.ndarray], stds: list[np.ndarray]) -> dict:
+    """Share (%) of frames whose truth is within 2 reported sd of the posterior mean, per joint
+    and over every frame and joint (``common.calibration.sd_coverage``'s measure)."""
+    d, s = np.concatenate(devs), np.concatenate(stds)
+    per = sd_coverage(d, np.zeros_like(d), s)  # the deviation is |truth - mean|
+    return {**{j: 100.0 * float(v) for j, v in zip(JOINT_NAMES, per, strict=True)},
+            "overall": 100.0 * float(np.mean(d <= 2.0 * s))}
+
+
+def source_record(trials: list[Trial], devs: list[np.ndarray], seconds: float,
+                  stds: list[np.ndarray] | None = None) -> dict:
+    """Statistics of one candidate on one source: pooled, per joint, per trial, per height,
+    and with ``stds`` the 2-sd coverage."""
     rec = {**_stats(devs), "trials": len(trials), "frames": int(sum(len(d) for d in devs)),
            "seconds": seconds,
            "trial_median_deg": {t.name: float(np.median(d)) for t, d in zip(trials, devs,
@@ -88,6 +102,8 @@ def source_record(trials: list[Trial], devs: list[np.ndarray], seconds: float) -
     if heights:
         rec["by_height"] = {h: _stats([d for t, d in zip(trials, devs, strict=True)
                                        if t.name.endswith("@" + h)])["overall"] for h in heights}
+    if stds is not None:
+        rec["sd2_coverage_pct"] = sd2_coverage(devs, stds)
     return rec
 
 
@@ -163,11 +179,12 @@ def run_split(split: str, names: tuple[str, ...], out: Path, *, quick: bool = Fa
         record["summary"][name] = {}
         for src in sources:
             t = time.perf_counter()
-            d = evaluate(lambda tr, name=name: (per_group[tr.group] if tr.group else every)[name],
-                         trials[src], key, steps, desc=f"{name} {src}")
+            d, sd = evaluate(
+                lambda tr, name=name: (per_group[tr.group] if tr.group else every)[name],
+                trials[src], key, steps, desc=f"{name} {src}")
             devs[(name, src)] = d
             record["summary"][name][src] = source_record(trials[src], d,
-                                                         time.perf_counter() - t)
+                                                         time.perf_counter() - t, sd)
             record["load_end"] = os.getloadavg()[0]
             record["seconds"] = time.perf_counter() - t0
             write_files(out, {f"{split}.json": to_json(record), f"{split}.md": markdown(record)})
