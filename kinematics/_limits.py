@@ -88,8 +88,8 @@ def shoulder_abduction_ceiling(rotation: Float[Array, "*batch"]) -> Float[Array,
 
     ``jnp.interp(rotation, xs, ys)`` of the knots, value for value (its segment choice and its
     arithmetic, written out for the two segments): ``jnp.interp`` finds the segment by a
-    binary search that XLA's CPU backend compiles to a loop with gathers, a tenth of a filter
-    step's validity check at 5,000 particles. ``tests/test_joint_limits_and_validity.py``
+    binary search that XLA's CPU backend compiles to a loop with gathers, about 4% of a
+    particle filter step's work at 5,000 particles. ``tests/test_joint_limits_and_validity.py``
     compares the two.
     """
     rotation = jnp.asarray(rotation)
