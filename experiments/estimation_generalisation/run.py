@@ -86,8 +86,9 @@ def sd2_coverage(devs: list[np.ndarray], stds: list[np.ndarray]) -> dict:
     and over every frame and joint (``common.calibration.sd_coverage``'s measure)."""
     d, s = np.concatenate(devs), np.concatenate(stds)
     per = sd_coverage(d, np.zeros_like(d), s)  # the deviation is |truth - mean|
+    # Every joint has the same frames, so the pooled share is the mean of the joints' shares.
     return {**{j: 100.0 * float(v) for j, v in zip(JOINT_NAMES, per, strict=True)},
-            "overall": 100.0 * float(np.mean(d <= 2.0 * s))}
+            "overall": 100.0 * float(np.mean(per))}
 
 
 def source_record(trials: list[Trial], devs: list[np.ndarray], seconds: float,
