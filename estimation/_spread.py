@@ -36,6 +36,14 @@ six tuning trials) and reached only about 40% 2-sd coverage. Reported, the floor
 hierarchical statement "the person's posture is the tracked one plus their own offset along what
 the hand leaves free", and it cannot move the estimate. The sizes chosen and what they bought are
 on the results pages of the estimation studies.
+
+With ``n_free = 10`` the floor fills every direction (``N`` the identity, no Jacobian): the
+target is ``diag(std^2)`` and the floor adds ``(diag(std^2) - S)_+``, ``S`` the cloud's
+covariance. It then also covers errors the hand does show but the model of the person gets wrong
+(segment lengths, a shoulder girdle that rides up), and a large floor on one joint cannot leak
+onto another, as it does through the 4 free directions (they mix trunk and arm). The shipped
+floors (``WORKING_POSTURE_FILTER`` and the real-data study's) use it, their sizes fitted to
+2-sd coverage on development data (``experiments/common/floor_fit.py``).
 """
 
 # ruff: noqa: F821  (jaxtyping dimension names such as "n_particles" are not Python names)
@@ -70,8 +78,11 @@ class NullSpaceSpread:
         std: how far a person's posture typically sits from the rest posture, per joint (rad),
             () or (10,), > 0. The target covariance along the free directions ``N`` (10,
             n_free) is ``N^T diag(std^2) N``.
-        n_free: how many directions the observation leaves free (static), 1 to 10; 4 for the
-            grip pose (6 observed of 10).
+        n_free: how many directions the floor fills (static), 1 to 10: 4 are those the grip
+            pose leaves free (6 observed of 10); 10 is every direction (the target is then
+            ``diag(std^2)`` itself), which also covers errors the hand does show but the
+            filter's model of the person gets wrong (segment lengths, a shoulder girdle that
+            rides up, a grip offset): on real motion a large part of the shoulder's error.
 
     Example:
         >>> s = NullSpaceSpread(std=np.radians(10.0))
@@ -112,7 +123,9 @@ def free_directions(
     The right singular vectors of the whitened grip Jacobian ``diag(1 / position (x3),
     1 / orientation (x3)) hand_jacobian(q)`` with the smallest singular values: for a full-rank
     Jacobian and ``n_free = 4`` its null space (the whitening does not change it; it decides
-    which directions are weakest near a singular posture).
+    which directions are weakest near a singular posture). ``n_free = 10`` is every direction:
+    the identity, with no Jacobian (the floor does not depend on the basis of the space it
+    fills).
 
     Args:
         q: the posture (rad), (10,).
@@ -123,6 +136,8 @@ def free_directions(
     Returns:
         (10, n_free), orthonormal columns.
     """
+    if n_free == N_JOINTS:
+        return jnp.eye(N_JOINTS, dtype=q.dtype)
     jac = hand_jacobian(q, params)
     w = jnp.concatenate([jnp.full((3,), 1.0 / jnp.asarray(noise.position, q.dtype)),
                          jnp.full((3,), 1.0 / jnp.asarray(noise.orientation, q.dtype))])
@@ -134,7 +149,7 @@ def spread_jitter(
     key: Array,
     x: Float[Array, "d n_particles"],
     log_weights: Float[Array, "n_particles"],
-    basis: Float[Array, "d k"],
+    basis: Float[Array, "d k"] | None,
     target: Float[Array, "k k"],
     fraction: ArrayLike = 1.0,
 ) -> Float[Array, "d n_particles"]:
@@ -155,7 +170,8 @@ def spread_jitter(
         key: PRNG key.
         x: the cloud, one column per particle, (d, n_particles).
         log_weights: normalised log-weights, (n_particles,).
-        basis: orthonormal directions, (d, k).
+        basis: orthonormal directions, (d, k); None for every direction (the identity, k = d,
+            without its products).
         target: the covariance wanted along them, (k, k), symmetric.
         fraction: the share of the missing covariance added, in [0, 1], ().
 
@@ -171,10 +187,10 @@ def spread_jitter(
         (1.0, 0.0)
     """
     dtype = x.dtype
-    k, n = basis.shape[1], x.shape[1]
+    k, n = (x.shape[0] if basis is None else basis.shape[1]), x.shape[1]
     w = jnp.exp(log_weights).astype(dtype)
     m = x @ w
-    y = basis.T @ (x - m[:, None])  # (k, n)
+    y = x - m[:, None] if basis is None else basis.T @ (x - m[:, None])  # (k, n)
     eps = _random.normal(key, (k, n + (n % 2)), dtype)[:, :n]
     # Every weighted second moment of [eps; y] in one pass over the cloud; the rest is (k, k)
     # algebra (a triangular solve over the whole cloud was most of the cost).
@@ -195,7 +211,7 @@ def spread_jitter(
     b = jnp.linalg.solve(cov + ridge(cov), s_ey.T).T
     schur = s_ee - b @ s_ey.T
     chol = jnp.linalg.cholesky(0.5 * (schur + schur.T) + ridge(schur))
-    lift = basis @ a @ jnp.linalg.inv(chol)  # (d, k): the jitter is lift @ e
+    lift = (a if basis is None else basis @ a) @ jnp.linalg.inv(chol)  # (d, k): jitter lift @ e
     # Fewer effectively weighted particles than the directions (and the mean) cannot carry a
     # covariance of rank k: the whitening would only magnify rounding. Then nothing is added.
     ess = 1.0 / jnp.sum(w * w)
@@ -213,7 +229,8 @@ def floor_variance(
     params: HumanParams,
     noise: ObservationNoise,
     spread: NullSpaceSpread,
-) -> tuple[Float[Array, "10"], Float[Array, "10 n_free"], Float[Array, "n_free n_free"]]:
+) -> tuple[Float[Array, "10"], Float[Array, "10 n_free"] | None,
+           Float[Array, "n_free n_free"]]:
     """What the floor adds to each joint's variance, and its free directions and target.
 
     With ``N = free_directions(mean)``, the target ``T = N^T diag(spread.std^2) N`` and ``C``
@@ -237,15 +254,20 @@ def floor_variance(
 
     Returns:
         ``(added, basis, target)``: the variance added per joint (rad^2), (10,), >= 0; the free
-        directions ``N``, (10, n_free), orthonormal; the target ``T``, (n_free, n_free).
+        directions ``N``, (10, n_free), orthonormal (None for ``n_free = 10``: the identity,
+        which ``spread_jitter`` takes as None too); the target ``T``, (n_free, n_free).
     """
     dtype = q.dtype
     w = jnp.exp(log_weights).astype(dtype)
-    basis = free_directions(mean, params, noise, spread.n_free)
     std = jnp.broadcast_to(jnp.asarray(spread.std, dtype), (N_JOINTS,))
-    target = (basis * (std * std)[:, None]).T @ basis
-    y = basis.T @ (q - mean[:, None])  # (n_free, n_particles), weighted mean zero
+    if spread.n_free == N_JOINTS:  # every direction: N = I, T = diag(std^2), no products by N
+        basis, target, y = None, jnp.diag(std * std), q - mean[:, None]
+    else:
+        basis = free_directions(mean, params, noise, spread.n_free)
+        target = (basis * (std * std)[:, None]).T @ basis
+        y = basis.T @ (q - mean[:, None])  # (n_free, n_particles), weighted mean zero
     diff = target - (y * w[None, :]) @ y.T
     lam, vec = jnp.linalg.eigh(0.5 * (diff + diff.T))
-    lifted = basis @ vec  # (10, n_free): N V, so N (T - C)_+ N^T = lifted diag(lam_+) lifted^T
+    # N V, so that N (T - C)_+ N^T = lifted diag(lam_+) lifted^T
+    lifted = vec if basis is None else basis @ vec
     return (lifted * lifted) @ jnp.maximum(lam, 0.0), basis, target

@@ -227,3 +227,33 @@ def test_a_new_std_does_not_recompile():
     cfg2 = dataclasses.replace(cfg, spread=NullSpaceSpread(std=0.2))
     run_particle_filter(jax.random.key(0), obs, config=cfg2)
     assert run_particle_filter._cache_size() == size
+
+
+@pytest.mark.parametrize("case", ["collapsed", "mixed", "wide"])
+def test_every_direction_floor_is_the_positive_part_of_the_diagonal_target(rng, case):
+    # n_free = 10: NumPy oracle diag((diag(std^2) - S)_+), S the cloud's weighted covariance;
+    # the same as the general path with the identity as the basis; and the jitter without a
+    # basis (the identity) is the jitter with np.eye as the basis.
+    params, noise = default_params(), ObservationNoise()
+    n = 2000
+    scale = {"collapsed": 1e-3, "mixed": 0.1, "wide": 2.0}[case]
+    x = np.asarray(WORKING_POSTURE)[:, None] + scale * rng.normal(size=(10, n))
+    w = rng.gamma(2.0, size=n)
+    w /= w.sum()
+    m = x @ w
+    std = np.radians(np.arange(4.0, 24.0, 2.0))
+    added, basis, target = floor_variance(jnp.asarray(x), jnp.log(jnp.asarray(w)),
+                                          jnp.asarray(m), params, noise,
+                                          NullSpaceSpread(std=std, n_free=10))
+    assert basis is None
+    s = _weighted_moments(x, w, np.eye(10))[1]
+    assert_close(added, np.diag(_positive_part(np.diag(std**2) - s)), atol=1e-12)
+    assert_close(target, np.diag(std**2), atol=0.0)
+    assert_close(np.asarray(free_directions(jnp.asarray(m), params, noise, 10)), np.eye(10),
+                 atol=0.0)
+    key, lw = jax.random.key(2), jnp.log(jnp.asarray(w))
+    none = spread_jitter(key, jnp.asarray(x), lw, None, target)
+    eye = spread_jitter(key, jnp.asarray(x), lw, jnp.eye(10), target)
+    assert_close(none, eye, atol=1e-12)
+    c_out = _weighted_moments(np.asarray(none), w, np.eye(10))[1]
+    assert_close(c_out, s + _positive_part(np.diag(std**2) - s), atol=1e-10)

@@ -39,6 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--calibration-grid", nargs="*", metavar="VARIANT", default=None,
                     help="the filter's calibration variants (all, or those named) on ADL001 "
                          "only -> calibration_grid.json / .md")
+    ap.add_argument("--calibration-fit", action="store_true",
+                    help="fit the spread floor's std to 2-sd coverage on ADL001 only "
+                         "(one filter run, then offline) -> calibration_fit.json / .md")
     args = ap.parse_args(argv)
     from ..common.cache import use_compilation_cache
 
@@ -56,9 +59,15 @@ def main(argv: list[str] | None = None) -> int:
 
         t0 = time.perf_counter()
         grid = args.calibration_grid is not None
-        needed = ((DEVELOPMENT,) if args.tune or args.quick or grid or args.overlay_only
+        needed = ((DEVELOPMENT,) if (args.tune or args.quick or grid or args.overlay_only
+                                     or args.calibration_fit)
                   else tuple(PARTICIPANTS))
         data = ue_adl_dir(args.data, needed)
+        if args.calibration_fit:
+            from .calibration_grid import calibration_fit, fit_markdown
+
+            print(fit_markdown(calibration_fit(data, args.out, args.seed)))
+            return 0
         if grid:
             from .calibration_grid import VARIANTS, calibration_grid, grid_markdown
 

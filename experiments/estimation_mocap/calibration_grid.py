@@ -6,6 +6,11 @@ directions (``estimation.NullSpaceSpread``) at multiples of the unchanged filter
 deviation from ADL001's reference. Every row is a run of the study on ADL001's eight trials
 (``run.run_study``, the learned rest posture leave-one-out as in the study); ADL002 and ADL003
 are never read. Writes calibration_grid.json / .md after every row.
+
+``--calibration-fit`` (``calibration_fit``) sizes the floor instead: the study's filter run
+once on ADL001 recording its cloud's covariance, then the per-joint std whose 2-sd coverage is
+the target searched for offline (``common.floor_fit``) per number of floor directions; the
+settings ship the fit over every direction.
 """
 
 from __future__ import annotations
@@ -102,4 +107,75 @@ def calibration_grid(data: Path, out: Path, seed: int = 0, variants=None) -> dic
         rows.append(row)
         write_files(out, {"calibration_grid.json": to_json(report),
                           "calibration_grid.md": grid_markdown(report)})
+    return report
+
+
+FIT_N_FREE = (4, 6, 8, 10)  # the floor's directions tried by ``calibration_fit``
+
+
+def fit_markdown(report: dict) -> str:
+    """calibration_fit.md: per ``n_free`` the fitted std and the 2-sd coverage it gives."""
+    lines = ["# Calibration: the spread floor fitted to ADL001 (development)", "",
+             f"{report['trials']} trials of ADL001 ({report['frames']} frames); ADL002 and "
+             f"ADL003 not read. The study's filter was run once, recording its cloud's "
+             f"covariance per step (`experiments.common.floor_fit`); for each number of "
+             f"floor directions `n_free` the per-joint std whose 2-sd coverage is "
+             f"{100 * report['target']:.1f}% on every joint was then searched for offline. "
+             f"Offline std of the settings' floor (n_free {report['shipped_n_free']}, the "
+             f"filter ran with it) against the filter's reported std: relative "
+             f"difference median {100 * report['check']['median']:.2f}%, 95th percentile "
+             f"{100 * report['check']['p95']:.2f}% (the offline covariance is the resampled "
+             f"cloud's). Load average at the start {report['load']}.", "",
+             "| n_free | largest miss (points) | 2-sd coverage per joint (%) | std per joint "
+             "(deg) |", "|---|---|---|---|"]
+    for r in report["fits"]:
+        lines.append(f"| {r['n_free']} | {100 * r['miss']:.1f} | "
+                     + ", ".join(f"{100 * c:.0f}" for c in r["coverage"]) + " | "
+                     + ", ".join(f"{s:.1f}" for s in r["std_deg"]) + " |")
+    lines += ["", "Joints in order: " + ", ".join(JOINT_NAMES) + "."]
+    return "\n".join(lines) + "\n"
+
+
+def calibration_fit(data: Path, out: Path, seed: int = 0, target: float = 0.935) -> dict:
+    """The study's filter on ADL001 once, then the floor fitted offline per ``FIT_N_FREE``.
+
+    The trials, keys and leave-one-out rest postures are ``run.run_study``'s, so the estimates
+    are the study's. Writes calibration_fit.json / .md.
+    """
+    import jax
+    from tqdm import tqdm
+
+    from ..common import floor_fit
+    from .run import PAD, pad_steps, participants_table, prepare
+    from .settings import configs, learned_rests
+
+    height = float(participants_table(data)[DEVELOPMENT]["Height"])
+    preps = {c: prepare(data, DEVELOPMENT, c, height)
+             for c in tqdm(TRIALS, desc=f"{DEVELOPMENT} reference")}
+    _, loo = learned_rests({c: p["fit"].q for c, p in preps.items()})
+    key = jax.random.key(seed)
+    runs = []
+    for code in tqdm(TRIALS, desc=f"{DEVELOPMENT} filter", unit="trial"):
+        key, sub = jax.random.split(key)
+        k_pf = jax.random.split(sub)[0]  # ``common.estimators.run_estimators``'s filter key
+        cfg = configs(SETTINGS, loo[code])[0]
+        prep = preps[code]
+        outputs, cov = floor_fit.run_capturing(k_pf, pad_steps(prep["obs"], PAD),
+                                               prep["params"], cfg)
+        runs.append((prep["fit"].q, outputs, cov, prep["params"], cfg))
+    spread = SETTINGS.pf.spread
+    report = {"participant": DEVELOPMENT, "trials": len(TRIALS), "target": target,
+              "load": f"{os.getloadavg()[0]:.1f}", "shipped_std_deg": np.degrees(
+                  np.broadcast_to(np.asarray(spread.std), (10,))).tolist(),
+              "shipped_n_free": spread.n_free, "fits": []}
+    pooled = lambda n_free, own=None: floor_fit.pool(
+        [floor_fit.floor_data(q, o, c, p, cfg.noise, n_free, own) for q, o, c, p, cfg in runs])
+    shipped = pooled(spread.n_free, spread.std)
+    report.update(check=shipped.check(), frames=int(shipped.err.shape[0]),
+                  shipped_coverage=floor_fit.coverage(shipped, spread.std).tolist())
+    for n_free in FIT_N_FREE:
+        report["fits"].append({"n_free": n_free,
+                               **floor_fit.fit_floor(pooled(n_free), target)})
+        write_files(out, {"calibration_fit.json": to_json(report),
+                          "calibration_fit.md": fit_markdown(report)})
     return report

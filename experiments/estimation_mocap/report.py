@@ -80,6 +80,13 @@ def _tuning_lines(tuning: dict | None) -> list[str]:
     return out + [""]
 
 
+def _floor_directions(pf: dict) -> str:
+    """Where the floor acts, from the settings record (``n_free``; 4 before it was recorded)."""
+    n_free = pf.get("spread_n_free") or 4
+    return ("over every direction (`n_free=10`)" if n_free == 10 else
+            f"along the {n_free} directions the hand pose observes least (`n_free={n_free}`)")
+
+
 def _seed_spread(tuning: dict | None) -> str:
     """How far other seeds move the chosen filter's ADL001 median (from the tuning's repeats)."""
     chosen = [r for r in (tuning or {}).get("grid", []) if r["label"] == "chosen"]
@@ -176,9 +183,8 @@ def markdown(results: dict, tuning: dict | None = None) -> str:
                 "frames whose reference RULA grand score is in the 90% credible set of the "
                 "filter's RULA distribution (both scored with the default person's segment "
                 "lengths). Reliability diagram: `reliability.png`. "
-                + (f"Spread floor along the directions the hand leaves free "
-                   f"(`NullSpaceSpread`): std {describe_per_joint(spread)} deg."
-                   if spread else "No spread floor."), ""]
+                + (f"Spread floor (`NullSpaceSpread`) {_floor_directions(s['pf'])}: std "
+                   f"{describe_per_joint(spread)} deg." if spread else "No spread floor."), ""]
         out += coverage_table(calibrated, JOINT_NAMES) + [""]
     out += _tuning_lines(tuning)
     return "\n".join(out) + "\n" + NOTES

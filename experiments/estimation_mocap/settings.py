@@ -132,7 +132,8 @@ def settings_record(settings: Settings) -> dict:
                "stiffness": per_joint_list(pf.restoring.stiffness),
                "damping": per_joint_list(pf.restoring.damping),
                "spread_std_deg": (None if pf.spread is None
-                                  else np.degrees(per_joint_list(pf.spread.std)).tolist())},
+                                  else np.degrees(per_joint_list(pf.spread.std)).tolist()),
+               "spread_n_free": None if pf.spread is None else pf.spread.n_free},
         "online_ik": {
             "n_restarts": settings.online_ik.n_restarts,
             "regularization_std": per_joint_list(settings.online_ik.regularization_std)},
@@ -165,14 +166,17 @@ SETTINGS = Settings(
         # Reported, not part of the motion model: the RULA distribution and the quantiles
         # of the calibration measures (``common.calibration``), and the spread floor of the
         # reported posterior (``estimation.NullSpaceSpread``), fixed on ADL001 before the
-        # held-out run with it (``--calibration-grid``, results/estimation_mocap/
-        # calibration_grid.md): 1.5 times the filter's own per-joint RMS deviation on ADL001
-        # gave 2-sd coverage of 74-100% per joint there; one step of the rule "scale each
-        # joint's std by z(0.935) / z(its coverage)" (z the two-sided normal quantile,
-        # coverage clipped to 0.998) gave these values, rounded to half degrees.
+        # held-out run with it (``--calibration-fit``, results/estimation_mocap/
+        # calibration_fit.md): the study's filter run once on ADL001 recording its cloud's
+        # covariance, then the per-joint std whose 2-sd coverage is 93.5% on every joint
+        # searched for offline (``common.floor_fit``), rounded to 0.1 degree. Over every
+        # direction (``n_free=10``): along the 4 the grip pose leaves free, shoulder flexion
+        # reached 93.5% only with a floor std of 63 degrees, which leaked through the free
+        # directions onto the trunk and shoulder rotation (100%); the model's errors the hand
+        # does show (segment lengths, the shoulder girdle) need the other directions.
         risk_fn=rula_default_person, quantile_levels=INTERVAL_LEVELS,
-        spread=NullSpaceSpread(std=np.radians([1.5, 1.0, 4.5, 33.5, 12.5, 10.0, 19.5, 19.5,
-                                               24.0, 17.0]))),
+        spread=NullSpaceSpread(std=np.radians([1.3, 1.2, 5.1, 13.7, 9.2, 7.8, 15.6, 11.7, 11.2,
+                                               11.5]), n_free=10)),
     online_ik=OnlineIKConfig(n_restarts=4, regularization_std=trunk_arm(0.005, 1.0)),
     traj_ik=TrajIKConfig(accel_std=30.0),
     rest_posture="learned",

@@ -40,6 +40,10 @@ def main(argv=None) -> int:
     ap.add_argument("--calibration-only", action="store_true",
                     help="only the rest-posture filters, their calibration -> calibration.json "
                          "/ .md / reliability.png (the study's other files are left alone)")
+    ap.add_argument("--calibration-fit", action="store_true",
+                    help="fit the spread floor's std to 2-sd coverage on the tuning participants "
+                         f"of seed {TUNE_SEED} (one run per filter, then offline) -> "
+                         "calibration_fit.json / .md")
     args = ap.parse_args(argv)
     from ..common.cache import use_compilation_cache
 
@@ -49,6 +53,11 @@ def main(argv=None) -> int:
 
         run_calibration(args.out, args.seed, args.particles)
         print((args.out / "calibration.md").read_text())
+        return 0
+    if args.calibration_fit:
+        from .calibration_grid import calibration_fit, fit_markdown
+
+        print(fit_markdown(calibration_fit(args.out, args.particles)))
         return 0
     if args.calibration_grid is not None:
         from .calibration_grid import VARIANTS, calibration_grid, grid_markdown

@@ -9,8 +9,13 @@ the unchanged filter's own per-joint RMS error on the same trials. Per variant: 
 joint of the 50% / 90% / 2-sd intervals, the share of frames whose true RULA is in the 90%
 credible set, the median and upper quartile of the deviation, and the filter's time per step.
 The chosen variant is the one whose 2-sd coverage is inside 85-98% on every joint with the
-highest 90%-set hit rate and no worse median and upper quartile; ``WORKING_POSTURE_FILTER``
-ships it.
+highest 90%-set hit rate and no worse median and upper quartile: the floor on the reported
+posterior.
+
+``--calibration-fit`` (``calibration_fit``) then sizes that floor: each rest-posture filter run
+once per cohort of ``FIT_SEEDS`` recording its cloud's covariance, and the per-joint std whose
+2-sd coverage is the target searched for offline (``common.floor_fit``), per number of floor
+directions; ``WORKING_POSTURE_FILTER`` ships the fit over every direction.
 """
 
 from __future__ import annotations
@@ -177,4 +182,107 @@ def calibration_grid(out: Path, n_particles: int = 2000, variants=None,
             rows.append(row)
             write_files(out, {"calibration_grid.json": to_json(report),
                               "calibration_grid.md": grid_markdown(report)})
+    return report
+
+
+FIT_N_FREE = (4, 10)  # the floor's directions tried by ``calibration_fit``
+# The cohorts the floor is fitted on: the tuning participants and three more cohorts made for
+# this fit alone (no other study or page uses them); the reported cohorts (0, 2, 3, 4) are not.
+FIT_SEEDS = (TUNE_SEED, 5, 6, 7)
+
+
+def fit_markdown(report: dict) -> str:
+    """calibration_fit.md: per ``n_free`` the fitted std and the 2-sd coverage per set."""
+    labels = report["sets"]
+    lines = ["# Calibration: the spread floor fitted to the tuning cohorts", "",
+             f"Seeds {', '.join(map(str, report['seeds']))} ({report['trials']} trials each: "
+             f"8 participants x every task), {report['n_particles']} particles: seed "
+             f"{TUNE_SEED} is the tuning participants, the others cohorts made for this fit "
+             f"alone; the reported cohorts (0, 2, 3, 4) were not run. Each rest-posture filter "
+             f"({', '.join(report['filters'])}) was run once per cohort with the shipped "
+             f"floor, recording its cloud's covariance per step (`experiments.common."
+             f"floor_fit`); for each number of floor directions `n_free` the per-joint std (one "
+             f"for both filters) whose 2-sd coverage, averaged over the {len(labels)} "
+             f"cohort-filter sets, is {100 * report['target']:.1f}% on every joint was then "
+             f"searched for offline. Offline std of the shipped floor against the filters' "
+             f"reported std, relative difference over every frame-joint pair: median "
+             f"{100 * report['check']['median']:.2f}%, 95th percentile "
+             f"{100 * report['check']['p95']:.2f}% (the offline covariance is the resampled "
+             f"cloud's). Load average at the start {report['load']}. Run {report['seconds']:.0f} "
+             f"s.", ""]
+    shipped = {"n_free": f"{report['shipped_n_free']}, the floor shipped when this ran",
+               "per_set": report["shipped_coverage"], "std_deg": report["shipped_std_deg"]}
+    for r in [shipped] + report["fits"]:
+        per = np.asarray(r["per_set"])
+        lines += [f"## n_free {r['n_free']}", "", "std per joint (deg): "
+                  + ", ".join(f"{v:.1f}" for v in r["std_deg"]) + ".", "",
+                  "| set | " + " | ".join(JOINT_NAMES) + " |",
+                  "|---|" + "---|" * len(JOINT_NAMES)]
+        for label, row in zip(labels, per, strict=True):
+            lines.append(f"| {label} | " + " | ".join(f"{100 * v:.0f}" for v in row) + " |")
+        lines.append("| **mean** | " + " | ".join(f"{100 * v:.1f}" for v in per.mean(axis=0))
+                     + " |")
+        lines.append("| min-max | " + " | ".join(
+            f"{100 * a:.0f}-{100 * b:.0f}" for a, b in zip(per.min(0), per.max(0), strict=True))
+            + " |")
+        lines.append("")
+    lines += ["2-sd coverage per joint (%), each cohort and filter: the spread between "
+              "cohorts of 8 people is what a floor fitted on some cohorts meets on another."]
+    return "\n".join(lines) + "\n"
+
+
+def _fit_trials(seed):
+    participants = make_participants(seed)
+    out = []
+    for i, (person, task) in enumerate([(p, t) for p in participants for t in TASKS]):
+        q, _, obs = simulate_trial(person, task, seed=1000 * seed + i)
+        out.append((person, q, add_sensor_noise(obs, np.random.default_rng(i))))
+    return out
+
+
+def calibration_fit(out: Path, n_particles: int = 2000, target: float = 0.935,
+                    seeds=FIT_SEEDS) -> dict:
+    """The rest-posture filters on every trial of the cohorts ``seeds`` once (the keys of
+    ``run.run_calibration``), then one floor for both fitted offline per ``FIT_N_FREE``;
+    writes calibration_fit.json / .md."""
+    import os
+
+    from ..common import floor_fit
+    from .run import estimator_configs
+
+    t0 = time.perf_counter()
+    configs = estimator_configs(n_particles=n_particles,
+                                learned_rest=learned_rest_posture(TUNE_SEED))
+    filters = {"working": "particle_filter_rest", "learned": "particle_filter_learned"}
+    spread = configs["particle_filter_rest"].spread
+    runs, labels = [], []
+    report = {"seeds": list(seeds), "trials": len(TASKS) * 8, "n_particles": n_particles,
+              "filters": list(filters), "target": target, "load": f"{os.getloadavg()[0]:.1f}"}
+    for seed in seeds:
+        trials = _fit_trials(seed)
+        key = jax.random.key(seed)
+        for kind, name in filters.items():
+            cfg = dataclasses.replace(configs[name], risk_fn=None, quantile_levels=())
+            part = []
+            for i, (person, q, obs) in enumerate(tqdm(trials, desc=f"seed {seed} {kind}")):
+                k_pf, _ = jax.random.split(jax.random.fold_in(key, i))  # ``run_methods``'s
+                outputs, cov = floor_fit.run_capturing(k_pf, obs, person.params, cfg)
+                part.append((q, outputs, cov, person.params, cfg.noise))
+            runs.append(part)
+            labels.append(f"seed {seed} {kind}")
+    report.update({"sets": labels, "shipped_std_deg": np.degrees(np.broadcast_to(
+        np.asarray(spread.std), (10,))).tolist(), "shipped_n_free": spread.n_free, "fits": []})
+    for n_free in sorted(set(FIT_N_FREE) | {spread.n_free}):
+        own = spread.std if n_free == spread.n_free else None
+        sets = [floor_fit.pool([floor_fit.floor_data(*r, n_free, own) for r in part])
+                for part in runs]
+        if own is not None:
+            report["check"] = floor_fit.pool(sets).check()
+            report["shipped_coverage"] = [floor_fit.coverage(d, own).tolist() for d in sets]
+        if n_free in FIT_N_FREE:
+            report["fits"].append({"n_free": n_free, **floor_fit.fit_floor(sets, target)})
+        report["seconds"] = time.perf_counter() - t0
+        if "check" in report:
+            write_files(out, {"calibration_fit.json": to_json(report),
+                              "calibration_fit.md": fit_markdown(report)})
     return report

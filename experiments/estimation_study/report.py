@@ -84,9 +84,10 @@ def markdown(res: dict) -> str:
                   "distribution (the smallest set of scores holding 90% of it; the truth "
                   "scored as the particles are, with the default person's segment lengths). "
                   "Reliability diagram: `reliability.png`. "
-                  + (f"The rest-posture filters' spread floor along the directions the hand "
-                     f"leaves free (`NullSpaceSpread`): std "
-                     f"{describe_per_joint(spread)} deg." if spread else
+                  + ("The rest-posture filters' spread floor (`NullSpaceSpread`) "
+                     + ("over every direction" if rm.get("spread_n_free") == 10 else
+                        "along the directions the hand leaves free")
+                     + f": std {describe_per_joint(spread)} deg." if spread else
                      "No spread floor."), ""]
         lines += coverage_table({LABELS[m]: s[m]["calibration"] for m in calibrated},
                                 JOINT_NAMES)

@@ -113,7 +113,8 @@ def _rest_record(config: ParticleFilterConfig) -> dict:
             "damping": per_joint_list(config.restoring.damping),
             "accel_std": float(config.accel_std),
             "spread_std_deg": (None if spread is None
-                               else np.degrees(per_joint_list(spread.std)).tolist())}
+                               else np.degrees(per_joint_list(spread.std)).tolist()),
+            "spread_n_free": None if spread is None else spread.n_free}
 
 
 def run_study(seed: int = 0, quick: bool = False, n_particles: int = 2000,
@@ -227,7 +228,8 @@ def run_calibration(out: Path, seed: int = 0, n_particles: int = 2000,
     key = jax.random.key(seed)
     record = {"seed": seed, "n_particles": n_particles, "trials": len(trials),
               "load_start": os.getloadavg()[0],
-              "spread_std_deg": _rest_record(configs["particle_filter_rest"])["spread_std_deg"],
+              **{k: _rest_record(configs["particle_filter_rest"])[k]
+                 for k in ("spread_std_deg", "spread_n_free")},
               "filters": {}}
     for m in filters:
         t0 = time.perf_counter()
