@@ -116,12 +116,13 @@ class ParticleFilterConfig:
         spread: None (default: the cloud's own spread is reported) or a ``NullSpaceSpread``:
             the reported posterior (``std``, ``quantiles``, ``risk_histogram``) has its spread
             along the directions the grip pose leaves free (the null space of the grip
-            Jacobian) raised to at least the floor's ``std`` (``estimation._spread``): ``std``
-            gets the variance that adds, exactly; the quantiles and RULA distribution are
-            those of the cloud jittered there toward the floor, drawn only when asked for
-            (``risk_fn`` or ``quantile_levels``). The bootstrap cloud collapses along those
-            directions; the floor makes the reported spread honest there. The mean, the MAP
-            and the cloud the filter carries are unchanged. Needs the grip model.
+            Jacobian; with ``n_free=10``, as shipped, along every direction) raised to at least
+            the floor's ``std`` (``estimation._spread``): ``std`` gets the variance that adds,
+            exactly; the quantiles and RULA distribution are those of the cloud jittered there
+            toward the floor, drawn only when asked for (``risk_fn`` or ``quantile_levels``).
+            The bootstrap cloud collapses along those directions; the floor makes the reported
+            spread honest there. The mean, the MAP and the cloud the filter carries are
+            unchanged. Needs the grip model.
         quantile_levels: levels in (0, 1) (static tuple) at which every step reports the
             weighted quantiles of each joint over the cloud (``ParticleFilterOutput.quantiles``,
             e.g. ``(0.05, 0.25, 0.75, 0.95)`` for the central 50% and 90% intervals); the
@@ -175,17 +176,22 @@ class ParticleFilterConfig:
 # reported study uses other people. Change it with ``dataclasses.replace``.
 #
 # Its spread floor (``NullSpaceSpread``, the reported posterior only: the estimate is the same
-# without it) was fixed on the same tuning participants (``python -m experiments.estimation_study
-# --calibration-grid``, ``results/estimation_study/calibration_grid.md``): 1.5 times the
-# filter's own per-joint RMS error there gave 2-sd coverage of 85-100% per joint; one step of
-# the rule "scale each joint's std by z(0.935) / z(its coverage)" (z the two-sided normal
-# quantile, coverage clipped to 0.998) gave these values, rounded to degrees.
+# without it) was fitted by ``python -m experiments.estimation_study --calibration-fit``
+# (``results/estimation_study/calibration_fit.md``) on four synthetic cohorts of 8 people (the
+# tuning participants and three cohorts made for the fit alone; no reported cohort): one run of
+# this filter and of the same toward the learned rest posture per cohort, recording the cloud's
+# covariance, then the per-joint std whose 2-sd coverage, averaged over the eight cohort-filter
+# sets, is 93.5% on every joint, searched for offline (``experiments.common.floor_fit``),
+# rounded to 0.1 degree. Over every direction (``n_free=10``): along the grip pose's 4 free
+# directions alone the arm's floor leaked onto the trunk (96-98% at any trunk std). The single
+# cohorts still range over about 15 points per joint (81-98% on shoulder flexion): a fixed
+# floor is a population's, and 8 people are a small sample of it.
 WORKING_POSTURE_FILTER = ParticleFilterConfig(
     accel_std=2.0, prior_mean=WORKING_POSTURE,
     restoring=RestoringForce.from_groups(trunk=4.0 * 25.0, arm=4.0, pronation=4.0 * 0.44,
                                          wrist=4.0 * 0.44, rest_posture=WORKING_POSTURE),
-    spread=NullSpaceSpread(std=np.radians([5.0, 6.0, 4.0, 5.0, 14.0, 12.0, 12.0, 21.0, 20.0,
-                                           10.0])))
+    spread=NullSpaceSpread(std=np.radians([4.8, 5.0, 6.1, 5.8, 7.4, 10.8, 9.5, 9.4, 8.9, 7.8]),
+                           n_free=10))
 for _leaf in jax.tree.leaves(WORKING_POSTURE_FILTER):
     if isinstance(_leaf, np.ndarray):
         _leaf.setflags(write=False)  # a shared constant: no one may change it in place
