@@ -126,3 +126,12 @@ def test_fit_finds_the_std_of_the_target_coverage(rng, n_free):
     assert np.asarray(both["per_set"]).shape == (2, 10)
     if n_free == 10:
         assert np.all(np.abs(np.asarray(both["coverage"]) - 0.9) <= 2.0 / n)
+
+
+def test_coverage_figure_is_a_png_of_every_panel():
+    per = np.full((2, 10), 0.9)
+    png = floor_fit.coverage_png([("a", per), ("b", per * 1.05)], ["s working", "s learned"],
+                                 [f"j{i}" for i in range(10)], 0.935)
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    with pytest.raises(ValueError):  # a set label per row of every panel
+        floor_fit.coverage_png([("a", per)], ["only one"], [f"j{i}" for i in range(10)], 0.9)

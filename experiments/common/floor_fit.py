@@ -188,3 +188,43 @@ def fit_floor(data: FloorData | list[FloorData], target: float = 0.935, start=No
     return {"std_deg": np.degrees(std).tolist(), "coverage": cov.tolist(),
             "per_set": per.tolist(), "miss": float(np.max(np.abs(cov - target))),
             "reached": (np.abs(cov - target) <= tol).tolist(), "rounds": rounds}
+
+
+def coverage_png(panels: list[tuple[str, np.ndarray]], set_labels: list[str], joint_names,
+                 target: float, band=(0.85, 0.98), dpi: int = 110) -> bytes:
+    """2-sd coverage per joint, one point per data set, the mean as a bar, per panel.
+
+    Args:
+        panels: ``(title, per_set)`` per panel, ``per_set`` (n_sets, n_joints) shares.
+        set_labels: a label per set (the legend).
+        joint_names: the x axis.
+        target: the fit's target (a dashed line); ``band`` shaded.
+    """
+    import io
+
+    from .plotting import pyplot
+
+    plt = pyplot()
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.6 * len(panels) + 0.6),
+                             sharex=True, squeeze=False)
+    x = np.arange(len(joint_names))
+    colours = plt.get_cmap("tab10")
+    for ax, (title, per_set) in zip(axes[:, 0], panels, strict=True):
+        per_set = 100 * np.asarray(per_set)
+        ax.axhspan(100 * band[0], 100 * band[1], color="0.9", zorder=0)
+        ax.axhline(100 * target, color="0.4", lw=0.8, ls="--", zorder=1)
+        for i, (label, row) in enumerate(zip(set_labels, per_set, strict=True)):
+            off = (i - (len(set_labels) - 1) / 2) * 0.07
+            ax.plot(x + off, row, "o" if i % 2 == 0 else "x", ms=4, color=colours(i // 2),
+                    label=label, zorder=3)
+        ax.hlines(per_set.mean(axis=0), x - 0.35, x + 0.35, color="k", lw=1.5, zorder=4)
+        ax.set_ylim(max(0.0, per_set.min() - 5), 101)
+        ax.set_ylabel("2-sd coverage (%)")
+        ax.set_title(title, fontsize=9)
+    axes[-1, 0].set_xticks(x, [n.replace("_", "\n", 1) for n in joint_names], fontsize=7)
+    axes[0, 0].legend(fontsize=6, ncol=4, loc="lower left")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    return buf.getvalue()

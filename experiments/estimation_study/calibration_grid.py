@@ -227,7 +227,8 @@ def fit_markdown(report: dict) -> str:
             + " |")
         lines.append("")
     lines += ["2-sd coverage per joint (%), each cohort and filter: the spread between "
-              "cohorts of 8 people is what a floor fitted on some cohorts meets on another."]
+              "cohorts of 8 people is what a floor fitted on some cohorts meets on another "
+              "(`calibration_fit.png`: one point per set, the mean as a bar, 85-98% shaded)."]
     return "\n".join(lines) + "\n"
 
 
@@ -284,5 +285,17 @@ def calibration_fit(out: Path, n_particles: int = 2000, target: float = 0.935,
         report["seconds"] = time.perf_counter() - t0
         if "check" in report:
             write_files(out, {"calibration_fit.json": to_json(report),
-                              "calibration_fit.md": fit_markdown(report)})
+                              "calibration_fit.md": fit_markdown(report),
+                              "calibration_fit.png": fit_png(report)})
     return report
+
+
+def fit_png(report: dict) -> bytes:
+    """calibration_fit.png: 2-sd coverage per joint and cohort-filter set, per floor."""
+    from ..common.floor_fit import coverage_png
+
+    panels = [(f"the floor shipped when this ran (n_free {report['shipped_n_free']})",
+               report["shipped_coverage"])]
+    panels += [(f"fitted, n_free {r['n_free']}: std " + ", ".join(
+        f"{v:.1f}" for v in r["std_deg"]) + " deg", r["per_set"]) for r in report["fits"]]
+    return coverage_png(panels, report["sets"], JOINT_NAMES, report["target"])
