@@ -126,6 +126,9 @@ def test_fit_finds_the_std_of_the_target_coverage(rng, n_free):
     assert np.asarray(both["per_set"]).shape == (2, 10)
     if n_free == 10:
         assert np.all(np.abs(np.asarray(both["coverage"]) - 0.9) <= 2.0 / n)
+    for bad in (0.0, 1.0, 93.5):
+        with pytest.raises(ValueError, match="target"):
+            floor_fit.fit_floor(data, target=bad)
 
 
 def test_coverage_figure_is_a_png_of_every_panel():

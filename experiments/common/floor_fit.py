@@ -161,7 +161,11 @@ def fit_floor(data: FloorData | list[FloorData], target: float = 0.935, start=No
         "miss": max |coverage - target|, "reached": (10,) bool, within two frames of the
         smallest set, "rounds": rounds run}``.
     """
+    if not 0.0 < target < 1.0:
+        raise ValueError(f"fit_floor: target must be a share in (0, 1), got {target!r}")
     sets = data if isinstance(data, list) else [data]
+    if not sets:
+        raise ValueError("fit_floor: no data")
     z = lambda p: NormalDist().inv_cdf(0.5 + 0.5 * p)
     lo, hi = np.radians(bounds_deg)
     tol = 2.0 / min(d.err.shape[0] for d in sets)
