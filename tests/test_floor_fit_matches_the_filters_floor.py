@@ -138,3 +138,41 @@ def test_coverage_figure_is_a_png_of_every_panel():
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     with pytest.raises(ValueError):  # a set label per row of every panel
         floor_fit.coverage_png([("a", per)], ["only one"], [f"j{i}" for i in range(10)], 0.9)
+
+
+def test_the_studys_fit_writes_its_report_and_meets_the_target_on_its_data(tmp_path,
+                                                                           monkeypatch):
+    # The synthetic study's --calibration-fit end to end on a small case: one cohort cut to
+    # 2 trials of 1.5 s, 128 particles, every direction. The fitted floor meets the target on
+    # the data it was fitted to, checked with the filter itself: a run with the fitted floor
+    # reports the std whose coverage the fit claimed.
+    from experiments.estimation_study import calibration_grid as cg
+
+    full = cg._fit_trials
+    monkeypatch.setattr(cg, "_fit_trials", lambda seed: [
+        (p, q[:150], jax.tree.map(lambda a: a[:150], o)) for p, q, o in full(seed)[:2]])
+    monkeypatch.setattr(cg, "FIT_N_FREE", (10,))
+    report = cg.calibration_fit(tmp_path, n_particles=128, target=0.9, seeds=(1,))
+    assert {"calibration_fit.json", "calibration_fit.md", "calibration_fit.png"} <= {
+        p.name for p in tmp_path.iterdir()}
+    fit = report["fits"][0]
+    assert report["sets"] == ["seed 1 working", "seed 1 learned"]
+    assert np.asarray(fit["per_set"]).shape == (2, 10)
+    assert fit["miss"] <= 2.0 / 300 + 1e-12
+    assert report["check"]["p95"] < 0.05
+    # The filter with the fitted floor on the same trials: its own std gives that coverage.
+    from experiments.estimation_study.rest_model import learned_rest_posture
+    from experiments.estimation_study.run import estimator_configs
+
+    configs = estimator_configs(n_particles=128, learned_rest=learned_rest_posture(1))
+    floor = NullSpaceSpread(std=np.radians(fit["std_deg"]), n_free=10)
+    key = jax.random.key(1)
+    for j, name in enumerate(("particle_filter_rest", "particle_filter_learned")):
+        cfg = dataclasses.replace(configs[name], risk_fn=None, quantile_levels=(),
+                                  spread=floor)
+        hits = []
+        for i, (person, q, obs) in enumerate(cg._fit_trials(1)):
+            k_pf, _ = jax.random.split(jax.random.fold_in(key, i))
+            _, out = run_particle_filter(k_pf, obs, person.params, cfg)
+            hits.append(np.abs(np.asarray(out.mean) - q) <= 2 * np.asarray(out.std))
+        assert_close(np.mean(np.concatenate(hits), axis=0), fit["per_set"][j], atol=0.02)
