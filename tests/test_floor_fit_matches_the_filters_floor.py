@@ -27,26 +27,22 @@ from estimation._spread import floor_variance
 from experiments.common import floor_fit
 from kinematics import default_params
 from tests.conftest import assert_close
-
-
-def _cloud(rng, scale, n=1500):
-    x = np.asarray(WORKING_POSTURE)[:, None] + scale * rng.normal(size=(10, n))
-    w = rng.gamma(2.0, size=n)
-    w /= w.sum()
-    m = x @ w
-    d = x - m[:, None]
-    return x, w, m, (d * w) @ d.T
+from tests.test_spread_floor_sets_the_covariance_it_claims import (
+    _weighted_cloud,
+    _weighted_moments,
+)
 
 
 @pytest.mark.parametrize("n_free", [4, 7, 10])
-@pytest.mark.parametrize("scale", [1e-3, 0.1, 2.0])
-def test_reported_std_is_the_filters_floor(rng, n_free, scale):
+@pytest.mark.parametrize("case", ["collapsed", "mixed", "wide"])
+def test_reported_std_is_the_filters_floor(rng, n_free, case):
     params, noise = default_params(), ObservationNoise()
     std = np.radians(np.arange(4.0, 24.0, 2.0))
     spread = NullSpaceSpread(std=std, n_free=n_free)
     means, covs, want = [], [], []
     for _ in range(3):
-        x, w, m, c = _cloud(rng, scale)
+        x, w, m = _weighted_cloud(rng, case, n=1500)
+        c = _weighted_moments(x, w, np.eye(10))[1]
         added = np.asarray(floor_variance(jnp.asarray(x), jnp.log(jnp.asarray(w)),
                                           jnp.asarray(m), params, noise, spread)[0])
         means.append(m)

@@ -38,6 +38,16 @@ def _weighted_moments(x, w, basis):
     return m, (y * w) @ y.T
 
 
+def _weighted_cloud(rng, case, n=2000):
+    """A weighted cloud around ``WORKING_POSTURE``: postures (10, n), weights, weighted mean;
+    ``case`` its spread ("collapsed" 1e-3, "mixed" 0.1, "wide" 2 rad)."""
+    scale = {"collapsed": 1e-3, "mixed": 0.1, "wide": 2.0}[case]
+    x = np.asarray(WORKING_POSTURE)[:, None] + scale * rng.normal(size=(10, n))
+    w = rng.gamma(2.0, size=n)
+    w /= w.sum()
+    return x, w, x @ w
+
+
 def _positive_part(d):
     lam, v = np.linalg.eigh(0.5 * (d + d.T))
     return (v * np.maximum(lam, 0.0)) @ v.T
@@ -76,12 +86,7 @@ def test_floor_variance_is_the_positive_part_along_the_free_directions(rng, case
     # NumPy oracle: N from NumPy's SVD of the whitened Jacobian at the mean, C the weighted
     # covariance along N, the added variance diag(N (T - C)_+ N^T).
     params, noise = default_params(), ObservationNoise()
-    n = 2000
-    scale = {"collapsed": 1e-3, "mixed": 0.1, "wide": 2.0}[case]
-    x = np.asarray(WORKING_POSTURE)[:, None] + scale * rng.normal(size=(10, n))
-    w = rng.gamma(2.0, size=n)
-    w /= w.sum()
-    m = x @ w
+    x, w, m = _weighted_cloud(rng, case)
     std = np.radians(np.arange(4.0, 24.0, 2.0))
     added, basis, target = (np.asarray(a) for a in floor_variance(
         jnp.asarray(x), jnp.log(jnp.asarray(w)), jnp.asarray(m), params, noise,
@@ -235,12 +240,7 @@ def test_every_direction_floor_is_the_positive_part_of_the_diagonal_target(rng, 
     # the same as the general path with the identity as the basis; and the jitter without a
     # basis (the identity) is the jitter with np.eye as the basis.
     params, noise = default_params(), ObservationNoise()
-    n = 2000
-    scale = {"collapsed": 1e-3, "mixed": 0.1, "wide": 2.0}[case]
-    x = np.asarray(WORKING_POSTURE)[:, None] + scale * rng.normal(size=(10, n))
-    w = rng.gamma(2.0, size=n)
-    w /= w.sum()
-    m = x @ w
+    x, w, m = _weighted_cloud(rng, case)
     std = np.radians(np.arange(4.0, 24.0, 2.0))
     added, basis, target = floor_variance(jnp.asarray(x), jnp.log(jnp.asarray(w)),
                                           jnp.asarray(m), params, noise,

@@ -233,12 +233,10 @@ def fit_markdown(report: dict) -> str:
 
 
 def _fit_trials(seed):
-    participants = make_participants(seed)
-    out = []
-    for i, (person, task) in enumerate([(p, t) for p in participants for t in TASKS]):
-        q, _, obs = simulate_trial(person, task, seed=1000 * seed + i)
-        out.append((person, q, add_sensor_noise(obs, np.random.default_rng(i))))
-    return out
+    """``run.cohort_trials`` without the task names: ``(person, true q, observations)``."""
+    from .run import cohort_trials
+
+    return [(person, q, obs) for person, _task, q, obs in cohort_trials(seed)]
 
 
 def calibration_fit(out: Path, n_particles: int = 2000, target: float = 0.935,

@@ -210,6 +210,16 @@ def write_outputs(run: StudyRun, out: Path) -> list[Path]:
 
 
 
+def cohort_trials(seed: int) -> list:
+    """Every trial of the participants of ``seed`` x ``TASKS``, as the study makes them:
+    ``(person, task, true q, observations with sensor noise)``."""
+    out = []
+    for i, (person, task) in enumerate([(p, t) for p in make_participants(seed) for t in TASKS]):
+        q, _, obs = simulate_trial(person, task, seed=1000 * seed + i)
+        out.append((person, task, q, add_sensor_noise(obs, np.random.default_rng(i))))
+    return out
+
+
 def run_calibration(out: Path, seed: int = 0, n_particles: int = 2000,
                     filters=("particle_filter_rest", "particle_filter_learned")) -> dict:
     """The rest-posture filters alone on the participants of ``seed``: their calibration and
@@ -217,12 +227,8 @@ def run_calibration(out: Path, seed: int = 0, n_particles: int = 2000,
     after each filter (the estimates are the study's: the spread floor only reports)."""
     import os
 
-    participants = make_participants(seed)
-    trials = []
-    for i, (person, task) in enumerate([(p, t) for p in participants for t in TASKS]):
-        q, _, obs = simulate_trial(person, task, seed=1000 * seed + i)
-        obs = add_sensor_noise(obs, np.random.default_rng(i))
-        trials.append((person, task, q, obs, np.asarray(_rula_frames(jnp.asarray(q)))))
+    trials = [(person, task, q, obs, np.asarray(_rula_frames(jnp.asarray(q))))
+              for person, task, q, obs in cohort_trials(seed)]
     configs = estimator_configs(n_particles=n_particles, learned_rest=learned_rest_posture(
         TUNE_SEED))
     key = jax.random.key(seed)
