@@ -77,6 +77,10 @@ def test_capture_is_the_filter_and_its_carried_cloud():
     assert cov.shape == (30, 10, 10)
     # floor_data with the run's own floor reproduces the filter's reported std (up to the
     # resampling between the weighted cloud the floor uses and the carried one).
+    bad = np.asarray(q).copy()
+    bad[3, 2] = np.nan
+    with pytest.raises(ValueError, match="truth has non-finite"):
+        floor_fit.floor_data(bad, got, cov, params, cfg.noise, 10, cfg.spread.std)
     data = floor_fit.floor_data(np.asarray(q), got, cov, params, cfg.noise,
                                 cfg.spread.n_free, cfg.spread.std)
     assert data.check()["median"] < 0.05

@@ -107,6 +107,12 @@ def floor_data(truth, outputs, cov, params, noise, n_free: int, floor=None) -> F
     floor std (10,) the run used (None without one)."""
     n = np.asarray(truth).shape[0]
     mean = np.asarray(outputs.mean)[:n]
+    for name, a in (("truth", truth), ("the filter's mean", mean),
+                    ("the filter's std", np.asarray(outputs.std)[:n]),
+                    ("cov", np.asarray(cov)[:n])):
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"floor_data: {name} has non-finite values: a coverage of them "
+                             f"would be no coverage")
     basis = np.asarray(_basis(jnp.asarray(mean), params, noise, n_free))
     return FloorData(err=mean - np.asarray(truth), cov=np.asarray(cov)[:n], basis=basis,
                      reported=np.asarray(outputs.std)[:n],
