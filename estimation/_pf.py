@@ -382,23 +382,28 @@ def _check_lock_on_use(config, model, first_obs) -> None:
 
 
 def _moments(x, w):
+    """The weighted mean of each row of the cloud ``x = [q; qdot]`` and the variance of the
+    postures' rows (the velocities' is not reported)."""
     mean = x @ w
-    var = (x - mean[:, None]) ** 2 @ w
+    return mean, (x[:N_JOINTS] - mean[:N_JOINTS, None]) ** 2 @ w
+
+
+def _sqrt0(var):
+    """``sqrt`` of a variance, 0 where it is not positive (and a finite gradient there)."""
     pos = var > 0
-    std = jnp.where(pos, jnp.sqrt(jnp.where(pos, var, jnp.ones_like(var))), jnp.zeros_like(var))
-    return mean, std
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, var, jnp.ones_like(var))), jnp.zeros_like(var))
 
 
 def _summary(x, log_weights, ess, resampled, degenerate, log_evidence, risk_fn, levels=(),
-             report=None, added=None):
+             report=None, added=None, moments=None):
     """The posterior summary of the weighted cloud ``x`` (20, n_particles). With the spread
     floor, ``added`` (10,) is what it adds to each joint's variance (``floor_variance``) and
     ``report`` (postures (10, n_particles), log-weights), where the quantiles or the RULA
-    distribution need one, its jittered cloud: those are that cloud's."""
+    distribution need one, its jittered cloud: those are that cloud's. ``moments``: ``x``'s
+    ``_moments`` (mean, variance) if the caller has them."""
     w = jnp.exp(log_weights)
-    mean, std = _moments(x, w)
-    if added is not None:
-        std = std.at[:N_JOINTS].set(jnp.sqrt(std[:N_JOINTS] ** 2 + added))
+    mean, var = _moments(x, w) if moments is None else moments
+    std = _sqrt0(var if added is None else var + added)
     q = x[:N_JOINTS]
     q_rep, lw_rep = (q, log_weights) if report is None else report
     w_rep = jnp.exp(lw_rep)
@@ -414,7 +419,7 @@ def _summary(x, log_weights, ess, resampled, degenerate, log_evidence, risk_fn, 
         quantiles = jnp.zeros((0, N_JOINTS), x.dtype)
     return ParticleFilterOutput(
         mean=mean[:N_JOINTS], mean_qdot=mean[N_JOINTS:], map=q[:, jnp.argmax(log_weights)],
-        std=std[:N_JOINTS], ess=ess, risk_histogram=hist, quantiles=quantiles,
+        std=std, ess=ess, risk_histogram=hist, quantiles=quantiles,
         resampled=resampled,
         degenerate=degenerate, log_evidence=log_evidence,
     )
@@ -478,25 +483,28 @@ def _cloud_step(key, x, log_weights, obs, model, config):
 
     def resample(args):
         cloud, lw = args
-        idx = systematic_resample(k_res, lw)
-        return cloud[:, idx], jnp.full_like(lw, -jnp.log(jnp.asarray(n, lw.dtype)))
+        idx = systematic_resample(k_res, lw)  # in [0, n): "clip" never clips, and its gather
+        # ran at 0.6x the time of ``cloud[:, idx]``'s (which fills out-of-bounds columns)
+        return (jnp.take(cloud, idx, axis=1, mode="clip"),
+                jnp.full_like(lw, -jnp.log(jnp.asarray(n, lw.dtype))))
 
     out_x, out_lw = jax.lax.cond(do_resample, resample, lambda a: a, (pred, new_lw))
-    report = added = None
+    report = added = moments = None
     if config.spread is not None:
         # The reported posterior (``_spread``): the spread floor along the free directions adds
         # to the variance exactly; the quantiles and the RULA distribution, where asked for,
         # are those of the carried cloud jittered toward the floor, with its own key (so the
         # filter draws what it drew without it). The estimate and the carried cloud are untouched.
-        mean_q = (pred @ jnp.exp(new_lw))[:N_JOINTS]  # the summary's mean (one computation)
-        added, basis, target = floor_variance(pred[:N_JOINTS], new_lw, mean_q, model._params,
-                                              model.noise, config.spread)
+        moments = mean, var = _moments(pred, jnp.exp(new_lw))  # the summary's (one pass)
+        added, basis, target = floor_variance(pred[:N_JOINTS], new_lw, mean[:N_JOINTS],
+                                              model._params, model.noise, config.spread,
+                                              var=var)
         if config.risk_fn is not None or config.quantile_levels:
             jittered = spread_jitter(jax.random.fold_in(k_pred, 1), out_x[:N_JOINTS], out_lw,
                                      basis, target)
             report = (jittered, out_lw)
     out = _summary(pred, new_lw, ess, do_resample, degenerate, log_evidence, config.risk_fn,
-                   config.quantile_levels, report, added)
+                   config.quantile_levels, report, added, moments)
     return out_x, out_lw, out
 
 

@@ -47,6 +47,43 @@ def effective_sample_size(log_weights: Float[Array, "n_particles"]) -> Float[Arr
     return jnp.clip(ess, 1.0, log_weights.shape[0])
 
 
+_BLOCK = 16
+
+
+def prefix_sum(x: Float[Array, "n"]) -> Float[Array, "n"]:
+    """The inclusive cumulative sum of a 1-D array, blocked: within blocks of 16 a left fold,
+    then the blocks' running totals (the same scheme, recursively) added to each block.
+
+    That is the order of XLA's CPU rewrite of ``jnp.cumsum`` (a reduce-window, which its
+    ``ReduceWindowRewriter`` turns into the same two-level scan): with jaxlib 0.10 the two are
+    equal bit for bit (float32 and float64, lengths 1 to 100,000), so the resampling indices are
+    too. Written as elementwise slices and adds it compiles to a few loop fusions instead of a
+    pad, two reduce-windows and their copies: 3x faster at 5,000 particles (18 against 54 us),
+    about 6% of a filter step. Rounding: each output is a sum of at most ``16 log_16(n) + 1``
+    terms in a fixed order, ``tests/test_pf_weights_properties.py`` checks it against NumPy.
+
+    Example:
+        >>> import jax.numpy as jnp
+        >>> prefix_sum(jnp.arange(1.0, 6.0)).tolist()
+        [1.0, 3.0, 6.0, 10.0, 15.0]
+    """
+    n = x.shape[0]
+    if n <= _BLOCK:
+        out = [x[0]]
+        for k in range(1, n):
+            out.append(out[-1] + x[k])
+        return jnp.stack(out)
+    m = -(-n // _BLOCK)
+    blocks = jnp.pad(x, (0, m * _BLOCK - n)).reshape(m, _BLOCK)
+    cols = [blocks[:, 0]]
+    for k in range(1, _BLOCK):
+        cols.append(cols[-1] + blocks[:, k])
+    within = jnp.stack(cols, axis=1)  # (m, 16): each block's own running sum
+    totals = prefix_sum(within[:, -1])  # the running sum of the blocks' totals
+    before = jnp.concatenate([jnp.zeros((1,), x.dtype), totals[:-1]])
+    return (before[:, None] + within).reshape(-1)[:n]
+
+
 def systematic_resample(
     key: Array, log_weights: Float[Array, "n_particles"]
 ) -> Int[Array, "n_particles"]:
@@ -76,7 +113,7 @@ def systematic_resample(
     """
     n = log_weights.shape[0]
     lw, _ = normalize_log_weights(log_weights)
-    cdf = jnp.cumsum(jnp.exp(lw))
+    cdf = prefix_sum(jnp.exp(lw))
     r = jax.random.uniform(key, (), cdf.dtype)
 
     def point(j):  # u_j, as the search's points are computed

@@ -43,7 +43,9 @@ covariance. It then also covers errors the hand does show but the model of the p
 (segment lengths, a shoulder girdle that rides up), and a large floor on one joint cannot leak
 onto another, as it does through the 4 free directions (they mix trunk and arm). The shipped
 floors (``WORKING_POSTURE_FILTER`` and the real-data study's) use it, their sizes fitted to
-2-sd coverage on development data (``experiments/common/floor_fit.py``).
+2-sd coverage on development data (``experiments/common/floor_fit.py``). ``floor_variance``
+then forms ``S`` (a 10 x n_particles product with itself) only where the floor can bind, and
+otherwise reports the floor's std from the cloud's per-joint variance alone (its docstring).
 """
 
 # ruff: noqa: F821  (jaxtyping dimension names such as "n_particles" are not Python names)
@@ -229,6 +231,7 @@ def floor_variance(
     params: HumanParams,
     noise: ObservationNoise,
     spread: NullSpaceSpread,
+    var: Float[Array, "10"] | None = None,
 ) -> tuple[Float[Array, "10"], Float[Array, "10 n_free"] | None,
            Float[Array, "n_free n_free"]]:
     """What the floor adds to each joint's variance, and its free directions and target.
@@ -243,6 +246,15 @@ def floor_variance(
     per-joint variance differs from it by a Monte Carlo term: the sample correlation of its
     jitter with the cloud's coordinates outside ``N``.)
 
+    With ``n_free = 10`` the covariance ``S`` is formed only where the floor can bind. If
+    ``sum_j S_jj / std_j^2 <= 1`` then ``diag(std)^-1 S diag(std)^-1``, whose trace that is, has
+    no eigenvalue above 1, so ``T - S`` is positive semi-definite, its positive part is itself and
+    the floor adds ``std_j^2 - S_jj``: the reported variance is the floor's, from the diagonal
+    alone. A narrow cloud (the usual case once the filter has locked on: on the benchmark's
+    trajectory every step) then costs no 10 x n_particles covariance product and no
+    eigendecomposition; otherwise ``lax.cond`` takes the general path. The two agree to rounding
+    (``tests/test_spread_floor_sets_the_covariance_it_claims.py``).
+
     Args:
         q: the postures (rad), (10, n_particles).
         log_weights: their normalised log-weights, (n_particles,).
@@ -251,6 +263,8 @@ def floor_variance(
         params: the person (the grip Jacobian).
         noise: the observation noise (the Jacobian's whitening).
         spread: the floor.
+        var: the cloud's weighted variance per joint (rad^2), (10,), if the caller has it (the
+            filter's summary does); otherwise computed here. Used only with ``n_free = 10``.
 
     Returns:
         ``(added, basis, target)``: the variance added per joint (rad^2), (10,), >= 0; the free
@@ -260,14 +274,23 @@ def floor_variance(
     dtype = q.dtype
     w = jnp.exp(log_weights).astype(dtype)
     std = jnp.broadcast_to(jnp.asarray(spread.std, dtype), (N_JOINTS,))
+    def positive_part(basis, target, y):
+        diff = target - (y * w[None, :]) @ y.T
+        lam, vec = jnp.linalg.eigh(0.5 * (diff + diff.T))
+        # N V, so that N (T - C)_+ N^T = lifted diag(lam_+) lifted^T
+        lifted = vec if basis is None else basis @ vec
+        return (lifted * lifted) @ jnp.maximum(lam, 0.0)
+
     if spread.n_free == N_JOINTS:  # every direction: N = I, T = diag(std^2), no products by N
-        basis, target, y = None, jnp.diag(std * std), q - mean[:, None]
-    else:
-        basis = free_directions(mean, params, noise, spread.n_free)
-        target = (basis * (std * std)[:, None]).T @ basis
-        y = basis.T @ (q - mean[:, None])  # (n_free, n_particles), weighted mean zero
-    diff = target - (y * w[None, :]) @ y.T
-    lam, vec = jnp.linalg.eigh(0.5 * (diff + diff.T))
-    # N V, so that N (T - C)_+ N^T = lifted diag(lam_+) lifted^T
-    lifted = vec if basis is None else basis @ vec
-    return (lifted * lifted) @ jnp.maximum(lam, 0.0), basis, target
+        y = q - mean[:, None]
+        target = jnp.diag(std * std)
+        if var is None:
+            var = (y * y) @ w
+        binds = jnp.sum(var / (std * std)) > 1.0  # else T - S is PSD (docstring)
+        added = jax.lax.cond(binds, lambda: positive_part(None, target, y),
+                             lambda: jnp.maximum(std * std - var, 0.0))
+        return added, None, target
+    basis = free_directions(mean, params, noise, spread.n_free)
+    target = (basis * (std * std)[:, None]).T @ basis
+    y = basis.T @ (q - mean[:, None])  # (n_free, n_particles), weighted mean zero
+    return positive_part(basis, target, y), basis, target

@@ -6,7 +6,14 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from estimation._smc import effective_sample_size, normalize_log_weights, systematic_resample
+import pytest
+
+from estimation._smc import (
+    effective_sample_size,
+    normalize_log_weights,
+    prefix_sum,
+    systematic_resample,
+)
 
 _entries = st.one_of(st.floats(-1e4, 1e4), st.just(-np.inf))
 # A few sizes only, so the jitted helpers compile a handful of times.
@@ -45,3 +52,21 @@ def test_ess_extremes():
     assert float(effective_sample_size(jnp.zeros(10))) == 10.0
     one = jnp.full(10, -jnp.inf).at[3].set(0.0)
     assert float(effective_sample_size(one)) == 1.0
+
+
+@pytest.mark.parametrize("n", [1, 2, 15, 16, 17, 255, 257, 5000])
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_prefix_sum_is_the_cumulative_sum(n, dtype):
+    # Oracle: NumPy's cumulative sum in float64 (and exactly, on integers). Each blocked output
+    # sums at most 16 log_16(n) + 1 terms of a non-negative input, so its error is within that
+    # many roundings of the running total.
+    rng = np.random.default_rng(n)
+    x = rng.gamma(0.3, size=n).astype(dtype)
+    got = np.asarray(jax.jit(prefix_sum)(jnp.asarray(x)))
+    want = np.cumsum(x.astype(np.float64))
+    assert got.shape == (n,) and got.dtype == dtype
+    terms = 16 * (np.log(max(n, 2)) / np.log(16) + 1) + 1
+    np.testing.assert_allclose(got, want, rtol=terms * np.finfo(dtype).eps, atol=0)
+    ints = jnp.asarray(rng.integers(0, 1000, size=n).astype(dtype))
+    np.testing.assert_array_equal(np.asarray(jax.jit(prefix_sum)(ints)),
+                                  np.cumsum(np.asarray(ints, np.float64)))

@@ -257,3 +257,38 @@ def test_every_direction_floor_is_the_positive_part_of_the_diagonal_target(rng, 
     assert_close(none, eye, atol=1e-12)
     c_out = _weighted_moments(np.asarray(none), w, np.eye(10))[1]
     assert_close(c_out, s + _positive_part(np.diag(std**2) - s), atol=1e-10)
+
+
+@pytest.mark.parametrize("ratio", [0.99, 1.05])
+def test_every_direction_floor_forms_the_covariance_only_where_it_can_bind(rng, ratio):
+    # n_free = 10 skips the covariance when sum_j S_jj / std_j^2 <= 1 (then diag(std^2) - S is
+    # PSD). A cloud spread along one direction puts the largest eigenvalue of
+    # diag(std)^-1 S diag(std)^-1 at that trace: just below 1 nothing is clipped and the added
+    # variance is std^2 - S_jj; just above, the positive part clips it, and the result must be
+    # the NumPy oracle's, not std^2 - S_jj.
+    params, noise = default_params(), ObservationNoise()
+    std = np.radians(np.arange(4.0, 24.0, 2.0))
+    n = 4000
+    u = rng.normal(size=10)
+    u /= np.linalg.norm(u)
+    x = np.asarray(WORKING_POSTURE)[:, None] + np.outer(std * u, rng.normal(size=n))
+    w = rng.gamma(2.0, size=n)
+    w /= w.sum()
+    s = _weighted_moments(x, w, np.eye(10))[1]
+    x = x[:, :1] + (x - x[:, :1]) * np.sqrt(ratio / np.sum(np.diag(s) / std**2))
+    m = x @ w
+    s = _weighted_moments(x, w, np.eye(10))[1]
+    assert_close(np.sum(np.diag(s) / std**2), ratio, atol=1e-12)
+    spread = NullSpaceSpread(std=std, n_free=10)
+    added, _, _ = floor_variance(jnp.asarray(x), jnp.log(jnp.asarray(w)), jnp.asarray(m),
+                                 params, noise, spread)
+    want = np.diag(_positive_part(np.diag(std**2) - s))
+    assert_close(added, want, atol=1e-12)
+    given, _, _ = floor_variance(jnp.asarray(x), jnp.log(jnp.asarray(w)), jnp.asarray(m),
+                                 params, noise, spread, var=jnp.asarray(np.diag(s)))
+    assert_close(given, want, atol=1e-12)
+    unclipped = std**2 - np.diag(s)
+    if ratio < 1:
+        assert_close(added, unclipped, atol=1e-12)
+    else:
+        assert np.abs(np.asarray(added) - unclipped).max() > 1e-3 * unclipped.max()
