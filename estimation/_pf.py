@@ -53,9 +53,9 @@ from ._observation import (
 )
 from ._restoring import RestoringForce
 from ._smc import (
-    effective_sample_size,
+    ess_of_normalized,
     normalize_log_weights,
-    systematic_resample,
+    resample_normalized,
     weighted_quantiles,
 )
 from ._spread import NullSpaceSpread, check_spread, floor_variance, spread_jitter
@@ -478,14 +478,18 @@ def _cloud_step(key, x, log_weights, obs, model, config):
     pred = jnp.where(degenerate, still, pred)
     new_lw = jnp.where(degenerate, log_weights, new_lw)
     log_evidence = jnp.where(degenerate, jnp.zeros_like(log_evidence), log_evidence)
-    ess = effective_sample_size(new_lw)
+    # The ESS and the resampling both renormalise the weights: once, shared (the same numbers
+    # as ``effective_sample_size`` and ``systematic_resample`` of ``new_lw``).
+    renormed = normalize_log_weights(new_lw)[0]
+    ess = ess_of_normalized(renormed)
     do_resample = ess < jnp.asarray(config.resample_threshold, ess.dtype) * n
 
     def resample(args):
         cloud, lw = args
-        idx = systematic_resample(k_res, lw)  # in [0, n): "clip" never clips, and its gather
-        # ran at 0.6x the time of ``cloud[:, idx]``'s (which fills out-of-bounds columns)
-        return (jnp.take(cloud, idx, axis=1, mode="clip"),
+        # Ancestors are in [0, n) and non-decreasing: "clip" never clips, and the gather ran at
+        # 0.6x the time of ``cloud[:, idx]``'s (which fills out-of-bounds columns).
+        idx = resample_normalized(k_res, renormed)
+        return (jnp.take(cloud, idx, axis=1, mode="clip", indices_are_sorted=True),
                 jnp.full_like(lw, -jnp.log(jnp.asarray(n, lw.dtype))))
 
     out_x, out_lw = jax.lax.cond(do_resample, resample, lambda a: a, (pred, new_lw))

@@ -42,9 +42,12 @@ def effective_sample_size(log_weights: Float[Array, "n_particles"]) -> Float[Arr
         >>> round(float(effective_sample_size(jnp.zeros(8))), 9)
         8.0
     """
-    lw, _ = normalize_log_weights(log_weights)
-    ess = jnp.exp(-jax.nn.logsumexp(2.0 * lw))
-    return jnp.clip(ess, 1.0, log_weights.shape[0])
+    return ess_of_normalized(normalize_log_weights(log_weights)[0])
+
+
+def ess_of_normalized(lw: Float[Array, "n_particles"]) -> Float[Array, ""]:
+    """``effective_sample_size`` of log-weights already through ``normalize_log_weights``."""
+    return jnp.clip(jnp.exp(-jax.nn.logsumexp(2.0 * lw)), 1.0, lw.shape[0])
 
 
 _BLOCK = 16
@@ -111,8 +114,12 @@ def systematic_resample(
         >>> idx.tolist()
         [1, 1, 1]
     """
-    n = log_weights.shape[0]
-    lw, _ = normalize_log_weights(log_weights)
+    return resample_normalized(key, normalize_log_weights(log_weights)[0])
+
+
+def resample_normalized(key: Array, lw: Float[Array, "n_particles"]) -> Int[Array, "n_particles"]:
+    """``systematic_resample`` of log-weights already through ``normalize_log_weights``."""
+    n = lw.shape[0]
     cdf = prefix_sum(jnp.exp(lw))
     r = jax.random.uniform(key, (), cdf.dtype)
 
