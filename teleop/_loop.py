@@ -103,8 +103,9 @@ def default_filter(n_particles: int = 1000) -> E.ParticleFilterConfig:
     """The streaming filter of the loop: ``estimation.WORKING_POSTURE_FILTER`` locked on the
     first reading, ``n_particles`` particles (1000 keep a 100 Hz step within a few ms), without
     its reported-spread floor (``spread=None``): the loop acts on the posterior mean, which the
-    floor leaves unchanged, and the floor costs 14-16% of a step (5,000 particles,
-    ``bench_pf --floor``). ``TeleopRun.q_std`` is then the cloud's own spread."""
+    floor leaves unchanged (it costs 1-4% of a step where the cloud is narrower than it, and a
+    10 x 10 covariance where not: 5,000 particles, ``bench_pf --floor``). ``TeleopRun.q_std`` is
+    then the cloud's own spread."""
     return dataclasses.replace(E.WORKING_POSTURE_FILTER, n_particles=n_particles,
                                lock_on=E.LockOn(start=E.WORKING_POSTURE), spread=None)
 
