@@ -18,6 +18,7 @@ import pytest
 from estimation import (
     WORKING_POSTURE,
     WORKING_POSTURE_FILTER,
+    LockOn,
     NullSpaceSpread,
     ObservationNoise,
     run_particle_filter,
@@ -57,12 +58,14 @@ def test_reported_std_is_the_filters_floor(rng, n_free, case):
     assert data.check()["p95"] < 1e-12
 
 
-def test_capture_is_the_filter_and_its_carried_cloud():
+@pytest.mark.parametrize("lock_on", [False, True])
+def test_capture_is_the_filter_and_its_carried_cloud(lock_on):
     params = default_params()
     q = jnp.asarray(np.asarray(WORKING_POSTURE)[None] + np.radians(
         np.linspace(0.0, 10.0, 30))[:, None] * np.ones(10))
     obs = simulate_observations(q, jnp.zeros_like(q), 0.01)
-    cfg = dataclasses.replace(WORKING_POSTURE_FILTER, n_particles=128)
+    cfg = dataclasses.replace(WORKING_POSTURE_FILTER, n_particles=128,
+                              lock_on=LockOn(start=WORKING_POSTURE) if lock_on else None)
     key = jax.random.key(3)
     particles, want = run_particle_filter(key, obs, params, cfg)
     got, cov = floor_fit.run_capturing(key, obs, params, cfg)

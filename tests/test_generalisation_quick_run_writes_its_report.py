@@ -80,3 +80,28 @@ def test_missing_recordings_exit_with_status_2_and_one_line(tmp_path, capsys):
     assert len(err) == 1 and "--data folder" in err[0] and "ADL001, ADL001" not in err[0]
     assert not (tmp_path / "out").exists()
     assert run_cli(["--particles", "0"]) == 1
+
+
+@pytest.mark.slow
+def test_calibration_fit_covers_its_tuning_data_and_keeps_the_tuning_estimates(tmp_path,
+                                                                              monkeypatch):
+    # The capture runs the default (locked on) with the tuning stage's keys: its estimates are
+    # that stage's, so its shipped floor's offline 2-sd coverage is the tuning stage's (the
+    # filter's own reported std); the fitted floor meets the target on the data it was fitted to.
+    monkeypatch.setattr(run, "reference_postures", _fake_fits)
+    monkeypatch.setattr(run, "ue_adl_dir", lambda data, participants: tmp_path)
+    args = ["--quick", "--sources", "reaches", "--out", str(tmp_path)]
+    assert main([*args, "--calibration-fit"]) == 0
+    fit = json.loads((tmp_path / "calibration_fit.json").read_text())
+    rec = fit["sources"]["reaches"]
+    assert rec["frames"] == run.QUICK["steps"] and rec["check"]["p95"] < 1e-3
+    assert main([*args, "--stage", "tune"]) == 0
+    tuning = json.loads((tmp_path / "tuning.json").read_text())
+    want = tuning["summary"]["working"]["reaches"]["sd2_coverage_pct"]
+    np.testing.assert_allclose(100 * np.asarray(rec["shipped_coverage"]),
+                               [want[j] for j in JOINT_NAMES], atol=1e-9)
+    tol = 2.0 / rec["frames"]
+    got = np.asarray(fit["fit"]["coverage"])
+    assert np.all((np.abs(got - fit["target"]) <= tol) | ~np.asarray(fit["fit"]["reached"]))
+    assert sum(fit["fit"]["reached"]) >= 8
+    assert "fitted floor" in (tmp_path / "calibration_fit.md").read_text().lower()

@@ -32,13 +32,18 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from estimation import ParticleFilterConfig, filter_init, filter_step
+from estimation import ParticleFilterConfig, filter_step
+from estimation._pf import _filter_keys, _initial_state, _prior_moments, _setup
 from estimation._spread import free_directions
 from kinematics import N_JOINTS
 
 
 @jax.jit
-def _capture(key, observations, params, config):
+def _capture(k0, k1, moments, observations, params, config):
+    # ``estimation._pf._run``'s program with the covariance added: the same prior cloud (from
+    # the lock-on's moments, solved outside, as ``run_particle_filter`` does) and steps.
+    config, model = _setup(params, config, None)
+
     def step(state, obs):
         state, out = filter_step(state, obs, params, config)
         q = state.cloud[:N_JOINTS]
@@ -47,23 +52,29 @@ def _capture(key, observations, params, config):
         d = q - m[:, None]
         return state, (out, (d * w[None, :]) @ d.T)
 
-    return jax.lax.scan(step, filter_init(key, None, params, config), observations)[1]
+    init = _initial_state(k0, k1, moments, model, config)
+    return jax.lax.scan(step, init, observations)[1]
 
 
 def run_capturing(key, observations, params, config: ParticleFilterConfig):
     """``run_particle_filter``'s outputs and each step's carried-cloud covariance of ``q``.
 
     Args:
-        key, observations, params, config: as for ``run_particle_filter`` (no lock-on, right
-            arm: what the studies' fits use).
+        key, observations, params, config: as for ``run_particle_filter`` (right arm; with
+            ``config.lock_on`` the cloud starts at the IK solution of the first observation,
+            as there).
 
     Returns:
         ``(outputs, cov)``: ``ParticleFilterOutput`` with (n_steps, ...) fields, on the host, and
         (n_steps, 10, 10) covariances (rad^2).
     """
-    if config.lock_on is not None:
-        raise ValueError("run_capturing: the config must have no lock_on")
-    out, cov = jax.device_get(_capture(key, observations, params, config))
+    config, model = _setup(params, config, None)
+    first = jax.tree.map(lambda a: a[0], observations) if config.lock_on is not None else None
+    k0, k_ik, k1 = _filter_keys(key, config)
+    # Solved eagerly, as in ``run_particle_filter``: the lock-on's IK is then its own program
+    # (traced into this one it compiles differently, and its solution differs).
+    moments = _prior_moments(k_ik, model, config, first)
+    out, cov = jax.device_get(_capture(k0, k1, moments, observations, params, config))
     return out, np.asarray(cov)
 
 

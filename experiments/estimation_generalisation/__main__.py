@@ -21,6 +21,9 @@ def main(argv=None) -> int:
     ap.add_argument("--stage", choices=("tune", "held-out", "all"), default="all")
     ap.add_argument("--null-space", action="store_true",
                     help="only the null-space reference on the tuning sets -> null_space.md")
+    ap.add_argument("--calibration-fit", action="store_true",
+                    help="only the default's floor on the tuning sets: its 2-sd coverage per "
+                         "source and the floor fitted to them -> calibration_fit.md")
     ap.add_argument("--sources", nargs="+", choices=SOURCES, default=list(SOURCES))
     ap.add_argument("--particles", type=int, default=2000)
     ap.add_argument("--data", type=Path, default=None,
@@ -34,6 +37,12 @@ def main(argv=None) -> int:
     use_compilation_cache()
     kw = dict(quick=args.quick, sources=tuple(args.sources), n_particles=args.particles,
               data=args.data)
+    if args.calibration_fit:
+        from .calibration_fit import calibration_fit
+
+        calibration_fit(args.out, **kw)
+        print((args.out / "calibration_fit.md").read_text())
+        return 0
     if args.null_space:
         from .null_space import null_space_floor
         from .run import split_trials
