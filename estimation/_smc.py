@@ -58,11 +58,12 @@ def prefix_sum(x: Float[Array, "n"]) -> Float[Array, "n"]:
     then the blocks' running totals (the same scheme, recursively) added to each block.
 
     That is the order of XLA's CPU rewrite of ``jnp.cumsum`` (a reduce-window, which its
-    ``ReduceWindowRewriter`` turns into the same two-level scan): with jaxlib 0.10 the two are
-    equal bit for bit (float32 and float64, lengths 1 to 100,000), so the resampling indices are
-    too. Written as elementwise slices and adds it compiles to a few loop fusions instead of a
-    pad, two reduce-windows and their copies: 3x faster at 5,000 particles (18 against 54 us),
-    about 6% of a filter step. Rounding: each output is a sum of at most ``16 log_16(n) + 1``
+    ``ReduceWindowRewriter`` turns into the same two-level scan): with jaxlib 0.10 the two were
+    equal bit for bit on every input tried (float32 and float64, lengths 1 to 100,000), so the
+    resampling indices are too. Written as elementwise slices and adds it compiles to a few loop
+    fusions instead of a pad, two reduce-windows and their copies: 3x faster alone at 5,000
+    particles (18 against 54 us; in the filter's profile the reduce-windows were about 4% of a
+    step's thread time). Rounding: each output is a sum of at most ``16 log_16(n) + 1``
     terms in a fixed order, ``tests/test_pf_weights_properties.py`` checks it against NumPy.
 
     Example:

@@ -274,6 +274,7 @@ def floor_variance(
     dtype = q.dtype
     w = jnp.exp(log_weights).astype(dtype)
     std = jnp.broadcast_to(jnp.asarray(spread.std, dtype), (N_JOINTS,))
+
     def positive_part(basis, target, y):
         diff = target - (y * w[None, :]) @ y.T
         lam, vec = jnp.linalg.eigh(0.5 * (diff + diff.T))
