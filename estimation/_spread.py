@@ -283,12 +283,12 @@ def floor_variance(
         return (lifted * lifted) @ jnp.maximum(lam, 0.0)
 
     if spread.n_free == N_JOINTS:  # every direction: N = I, T = diag(std^2), no products by N
-        y = q - mean[:, None]
         target = jnp.diag(std * std)
         if var is None:
-            var = (y * y) @ w
+            var = (q - mean[:, None]) ** 2 @ w
         binds = jnp.sum(var / (std * std)) > 1.0  # else T - S is PSD (docstring)
-        added = jax.lax.cond(binds, lambda: positive_part(None, target, y),
+        # The centred cloud only inside the branch that needs it: not a pass per step otherwise.
+        added = jax.lax.cond(binds, lambda: positive_part(None, target, q - mean[:, None]),
                              lambda: jnp.maximum(std * std - var, 0.0))
         return added, None, target
     basis = free_directions(mean, params, noise, spread.n_free)

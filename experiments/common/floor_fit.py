@@ -37,6 +37,8 @@ from estimation._pf import _filter_keys, _initial_state, _prior_moments, _setup
 from estimation._spread import free_directions
 from kinematics import N_JOINTS
 
+BAND = (0.85, 0.98)  # the calibration goal: each joint's 2-sd coverage inside this band
+
 
 @jax.jit
 def _capture(k0, k1, moments, observations, params, config):
@@ -212,7 +214,7 @@ def fit_floor(data: FloorData | list[FloorData], target: float = 0.935, start=No
 
 
 def coverage_png(panels: list[tuple[str, np.ndarray]], set_labels: list[str], joint_names,
-                 target: float, band=(0.85, 0.98), dpi: int = 110) -> bytes:
+                 target: float, band=BAND, dpi: int = 110) -> bytes:
     """2-sd coverage per joint, one point per data set, the mean as a bar, per panel.
 
     Args:

@@ -75,7 +75,8 @@ def calibration_fit(out: Path, *, quick: bool = False, sources=SOURCES, n_partic
 
 
 def _inside(cov) -> int:
-    return int(np.sum((np.asarray(cov) >= 0.85) & (np.asarray(cov) <= 0.98)))
+    lo, hi = floor_fit.BAND
+    return int(np.sum((np.asarray(cov) >= lo) & (np.asarray(cov) <= hi)))
 
 
 def fit_markdown(report: dict) -> str:
