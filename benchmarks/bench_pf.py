@@ -20,10 +20,18 @@ unless ``--risk``. Goal: 20x real time (2,000 steps/s) with 5,000 particles.
 ``--floor``: the cost of the calibration's spread floor: ``WORKING_POSTURE_FILTER`` without
 its spread floor (``spread=None``, the shipped filter before it) beside the shipped filter
 (with ``NullSpaceSpread``), fusion on, in alternating fresh processes (``--rounds``, default 4,
-each; the best and the median of each are printed: on this project's shared 2-core machines a
-fresh process runs the same program either at full speed or about 1.4x slower for its whole
-life, so the best is the program's speed and the median says how often), with the machine's
-load (``uptime``) before and after.
+each; the best and the median of each are printed: on this project's shared 2-core machines the
+same program in the same process runs at full speed or 1.6-1.8x slower for stretches of several
+seconds to a minute, whatever the load average says (``--series``), so the best is the
+program's speed and the median says how often a process met a slow stretch), with the
+machine's load (``uptime``) before and after.
+
+``--series SECONDS``: the shipped filter (``WORKING_POSTURE_FILTER``, 5,000 particles unless
+``--particles``) run again and again in one process for SECONDS after compilation; prints the
+steps/s in time order (the median of each 2 s), the median of the runs at or above 80% of the
+fastest (the full-speed figure), that of the rest, and the share of the time spent in them. It
+tells the machine's slow stretches from the program's speed: a compiled program does not change
+speed within a process, the machine does.
 
 ``--stream``: per-sample latency of ``estimation.StreamingEstimator.push`` (one sample in, the
 posterior mean, spread and RULA distribution back on the host) after compilation, p50 and p99
@@ -268,6 +276,52 @@ PROGRAMS = (("reference", "reference", ""), ("fused, fusion on", "fused", ""),
             ("fused, fusion off", "fused", FUSION_OFF))
 
 
+def _series(n_particles: int, n_steps: int, seconds: float) -> int:
+    """``--series``: the shipped filter again and again in one process (module docstring)."""
+    import dataclasses
+
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from estimation import WORKING_POSTURE_FILTER, run_particle_filter, simulate_observations
+    from kinematics import default_params
+
+    params = default_params(jnp.float32)
+    t = jnp.arange(n_steps, dtype=jnp.float32) / RATE_HZ
+    q0 = jnp.radians(jnp.asarray([5, 0, 0, 30, 10, 10, 80, 10, 5, 0], jnp.float32))
+    qs = q0[None] + 0.2 * jnp.sin(t)[:, None]
+    qdots = 0.2 * jnp.cos(t)[:, None] * jnp.ones((1, 10), jnp.float32)
+    obs = simulate_observations(qs, qdots, 1.0 / RATE_HZ, params)
+    cfg = dataclasses.replace(WORKING_POSTURE_FILTER, n_particles=n_particles)
+    jax.block_until_ready(run_particle_filter(jax.random.key(0), obs, params, cfg))
+    load = os.getloadavg()[0]
+    rates, walls = [], []
+    end = time.perf_counter() + seconds
+    i = 1
+    while time.perf_counter() < end:
+        t0 = time.perf_counter()
+        jax.block_until_ready(run_particle_filter(jax.random.key(i), obs, params, cfg))
+        walls.append(time.perf_counter() - t0)
+        rates.append(n_steps / walls[-1])
+        i += 1
+    rates, walls = np.asarray(rates), np.asarray(walls)
+    fast = rates >= 0.8 * rates.max()
+    print(f"shipped filter, {n_particles} particles, {n_steps} steps per run, float32, "
+          f"{len(rates)} runs in one process over {walls.sum():.0f} s, load average "
+          f"{load:.1f} -> {os.getloadavg()[0]:.1f}")
+    window = np.floor(np.cumsum(walls) / 2.0).astype(int)  # 2-second windows of the run
+    medians = [np.median(rates[window == w]) for w in np.unique(window)]
+    print("steps/s, median of the runs in each 2 s, in time order:")
+    for k in range(0, len(medians), 15):
+        print("  " + " ".join(f"{r:.0f}" for r in medians[k:k + 15]))
+    slow = f"{np.median(rates[~fast]):.0f} steps/s" if (~fast).any() else "none"
+    print(f"full speed (runs at >= 80% of the fastest): median {np.median(rates[fast]):.0f} "
+          f"steps/s, RTF {np.median(rates[fast]) / RATE_HZ:.1f}x; the rest: {slow}, "
+          f"{walls[~fast].sum() / walls.sum():.0%} of the time")
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--steps", type=int, default=200)
@@ -281,11 +335,18 @@ def main() -> int:
                     help="the spread floor's cost beside the filter without it (docstring)")
     ap.add_argument("--rounds", type=int, default=4,
                     help="--floor: fresh processes per program (default 4)")
+    ap.add_argument("--series", type=float, metavar="SECONDS",
+                    help="the shipped filter again and again in one process (docstring)")
     ap.add_argument("--worker", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--impl", default="fused", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.stream:
         return _stream(args.stream_particles, args.stream_samples)
+    if args.series is not None:
+        if args.series <= 0:
+            ap.error(f"--series needs a positive number of seconds, got {args.series}")
+        n = args.particles[0] if args.particles != ap.get_default("particles") else 5000
+        return _series(n, args.steps, args.series)
     if args.worker:
         print(json.dumps(_worker(args.worker, args.steps, args.risk, args.impl)))
         return 0

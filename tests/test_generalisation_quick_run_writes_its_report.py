@@ -105,3 +105,48 @@ def test_calibration_fit_covers_its_tuning_data_and_keeps_the_tuning_estimates(t
     assert np.all((np.abs(got - fit["target"]) <= tol) | ~np.asarray(fit["fit"]["reached"]))
     assert sum(fit["fit"]["reached"]) >= 8
     assert "fitted floor" in (tmp_path / "calibration_fit.md").read_text().lower()
+
+
+def test_null_space_reference_on_the_held_out_set_uses_its_people(tmp_path, monkeypatch):
+    # ``--null-space --stage held-out`` solves on the held-out trials toward the held-out
+    # people's own habits, writes its own files and leaves the tuning sets' reference alone.
+    from experiments.estimation_generalisation import null_space
+    from experiments.estimation_generalisation.sources import REACH_SEEDS
+
+    monkeypatch.setattr(run, "reference_postures", _fake_fits)
+    monkeypatch.setattr(run, "ue_adl_dir", lambda data, participants: tmp_path)
+    seen = []
+    solve = null_space.nearest_to_rest
+    monkeypatch.setattr(null_space, "nearest_to_rest",
+                        lambda frames, params, rest, scale: seen.append(rest) or solve(
+                            frames, params, rest, scale))
+    args = ["--quick", "--sources", "reaches", "--out", str(tmp_path), "--null-space"]
+    assert main([*args, "--stage", "held-out"]) == 0
+    rec = json.loads((tmp_path / "null_space_held_out.json").read_text())
+    assert rec["split"] == "held_out" and not (tmp_path / "null_space.json").exists()
+    person = reaches.make_reachers(jax.random.fold_in(jax.random.key(REACH_SEEDS["held_out"]),
+                                                      0))[0]
+    np.testing.assert_array_equal(seen[1], person.habit)
+    stats = rec["sources"]["reaches"]
+    assert 0.0 <= stats["own"]["median_deg"] <= stats["own"]["upper_quartile_deg"]
+    assert "held-out sets" in (tmp_path / "null_space_held_out.md").read_text()
+
+
+def test_null_space_toward_a_static_trials_own_median_is_the_truth(tmp_path):
+    # A trial holding one posture: its median is that posture, and the posture nearest it that
+    # reproduces its grip pose is itself (deviation 0); toward the working posture it is not.
+    from experiments.estimation_generalisation import null_space
+    from experiments.estimation_generalisation.rest_model import LearnedMotion
+    from experiments.estimation_generalisation.sources import Trial
+    from kinematics import default_params
+
+    q = np.radians([4.0, -2.0, 3.0, 35.0, 20.0, 10.0, 95.0, 30.0, -10.0, 5.0])
+    still = Trial("S1", "", np.tile(q, (30, 1)), None, default_params())
+    trials = {"reaches": [still]}
+    rests = null_space.rest_candidates(trials, LearnedMotion(np.zeros(10), np.ones(10)))
+    assert list(rests) == ["working", "adl001_median", "reaches_median", "sources_median"]
+    np.testing.assert_array_equal(rests["reaches_median"], q)
+    rec = null_space.null_space_rests(tmp_path, trials, rests)["rests"]
+    assert rec["reaches_median"]["reaches"]["upper_quartile_deg"] < 1e-4
+    assert rec["working"]["reaches"]["median_deg"] > 1.0
+    assert "worst median" in (tmp_path / "null_space_rests.md").read_text()

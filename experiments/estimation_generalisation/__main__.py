@@ -20,7 +20,12 @@ def main(argv=None) -> int:
                          "1000 particles")
     ap.add_argument("--stage", choices=("tune", "held-out", "all"), default="all")
     ap.add_argument("--null-space", action="store_true",
-                    help="only the null-space reference on the tuning sets -> null_space.md")
+                    help="only the null-space reference on the tuning sets -> null_space.md "
+                         "(with --stage held-out: on the held-out sets -> "
+                         "null_space_held_out.md)")
+    ap.add_argument("--null-space-rests", action="store_true",
+                    help="only the null-space reference toward generic rest postures on the "
+                         "tuning sets -> null_space_rests.md")
     ap.add_argument("--calibration-fit", action="store_true",
                     help="only the default's floor on the tuning sets: its 2-sd coverage per "
                          "source and the floor fitted to them -> calibration_fit.md")
@@ -43,13 +48,23 @@ def main(argv=None) -> int:
         calibration_fit(args.out, **kw)
         print((args.out / "calibration_fit.md").read_text())
         return 0
+    if args.null_space_rests:
+        from .null_space import null_space_rests, rest_candidates
+        from .run import split_trials
+
+        trials, _, motion, _ = split_trials("tuning", tuple(args.sources), args.quick, args.data)
+        null_space_rests(args.out, trials, rest_candidates(trials, motion))
+        print((args.out / "null_space_rests.md").read_text())
+        return 0
     if args.null_space:
         from .null_space import null_space_floor
         from .run import split_trials
 
-        trials = split_trials("tuning", tuple(args.sources), args.quick, args.data)[0]
-        null_space_floor(args.out, trials)
-        print((args.out / "null_space.md").read_text())
+        split = "held_out" if args.stage == "held-out" else "tuning"
+        trials = split_trials(split, tuple(args.sources), args.quick, args.data)[0]
+        null_space_floor(args.out, trials, split)
+        name = "null_space" if split == "tuning" else "null_space_held_out"
+        print((args.out / f"{name}.md").read_text())
         return 0
     if args.stage in ("tune", "all"):
         tune(args.out, **kw)
