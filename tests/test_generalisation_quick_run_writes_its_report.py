@@ -150,3 +150,35 @@ def test_null_space_toward_a_static_trials_own_median_is_the_truth(tmp_path):
     assert rec["reaches_median"]["reaches"]["upper_quartile_deg"] < 1e-4
     assert rec["working"]["reaches"]["median_deg"] > 1.0
     assert "worst median" in (tmp_path / "null_space_rests.md").read_text()
+
+
+@pytest.mark.slow
+def test_estimators_run_the_chosen_default_as_the_held_out_stage_and_calibrate_it(tmp_path,
+                                                                                  monkeypatch):
+    # ``--estimators`` needs the tuning stage's choice; its default is the held-out stage's
+    # filter with the same keys (its deviations the same up to the RULA histogram's and
+    # quantiles' extra outputs in the program), and its calibration is the common measures'.
+    monkeypatch.setattr(run, "reference_postures", _fake_fits)
+    monkeypatch.setattr(run, "ue_adl_dir", lambda data, participants: tmp_path)
+    args = ["--quick", "--sources", "reaches", "--out", str(tmp_path)]
+    with pytest.raises(ValueError, match="tuning stage first"):
+        main([*args, "--estimators"])
+    assert main(args) == 0
+    assert main([*args, "--estimators"]) == 0
+    rec = json.loads((tmp_path / "held_out_estimators.json").read_text())
+    held = json.loads((tmp_path / "held_out.json").read_text())
+    src = rec["sources"]["reaches"]
+    assert set(src["estimators"]) == {"default", "paper_pf", "online_ik"}
+    want = held["summary"][rec["chosen"]["chosen"]]["reaches"]["overall"]
+    got = src["estimators"]["default"]["overall"]
+    np.testing.assert_allclose([got["median_deg"], got["upper_quartile_deg"]],
+                               [want["median_deg"], want["upper_quartile_deg"]], atol=0.05)
+    calib = src["calibration"]
+    sd2 = held["summary"][rec["chosen"]["chosen"]]["reaches"]["sd2_coverage_pct"]
+    np.testing.assert_allclose(100 * calib["per_joint"]["elbow_flexion"]["2sd"],
+                               sd2["elbow_flexion"], atol=100 * 2 / run.QUICK["steps"])
+    assert 0.0 <= calib["rula_90_set_hit"] <= 1.0
+    assert sum(calib["reliability"]["count"]) == 7 * run.QUICK["steps"]
+    assert (tmp_path / "held_out_reliability.png").stat().st_size > 0
+    text = (tmp_path / "held_out_estimators.md").read_text()
+    assert "Online-IK" in text and "true RULA in the 90% credible set" in text

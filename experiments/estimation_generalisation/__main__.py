@@ -26,6 +26,10 @@ def main(argv=None) -> int:
     ap.add_argument("--null-space-rests", action="store_true",
                     help="only the null-space reference toward generic rest postures on the "
                          "tuning sets -> null_space_rests.md")
+    ap.add_argument("--estimators", action="store_true",
+                    help="only the chosen default beside the paper's PF and Online-IK, with the "
+                         "default's calibration and reliability diagram, on the held-out sets "
+                         "(with --stage tune: the tuning sets) -> held_out_estimators.md")
     ap.add_argument("--calibration-fit", action="store_true",
                     help="only the default's floor on the tuning sets: its 2-sd coverage per "
                          "source and the floor fitted to them -> calibration_fit.md")
@@ -47,6 +51,14 @@ def main(argv=None) -> int:
 
         calibration_fit(args.out, **kw)
         print((args.out / "calibration_fit.md").read_text())
+        return 0
+    if args.estimators:
+        from .estimators import estimators_on_split
+
+        split = "tuning" if args.stage == "tune" else "held_out"
+        estimators_on_split(args.out, split, **kw)
+        parts = (args.out / f"{split}_estimators.md").read_text().split("\n## ")
+        print("## " + parts[1] + "\n## " + parts[-1])  # the deviations, the calibration
         return 0
     if args.null_space_rests:
         from .null_space import null_space_rests, rest_candidates
