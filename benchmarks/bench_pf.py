@@ -29,7 +29,8 @@ machine's load (``uptime``) before and after.
 ``--series SECONDS``: the shipped filter (``WORKING_POSTURE_FILTER``, 5,000 particles unless
 ``--particles``) run again and again in one process for SECONDS after compilation; prints the
 steps/s in time order (the median of each 2 s), the median of the runs at or above 80% of the
-fastest (the full-speed figure), that of the rest, and the share of the time spent in them. It
+fastest (the full-speed figure, if the series met full speed at all), that of the rest, and the
+share of the time spent in them. It
 tells the machine's slow stretches from the program's speed: a compiled program does not change
 speed within a process, the machine does.
 
@@ -146,11 +147,12 @@ def _reference_filter():
     return run
 
 
-def _worker(n_particles: int, n_steps: int, risk: bool, impl: str) -> dict:
-    import jax
+def _observations(n_steps: int):
+    """The benchmarks' trajectory: every joint swinging 0.2 rad around a reach, observed at
+    100 Hz without noise, float32; returns ``(params, observations)``."""
     import jax.numpy as jnp
 
-    from estimation import ParticleFilterConfig, run_particle_filter, simulate_observations
+    from estimation import simulate_observations
     from kinematics import default_params
 
     params = default_params(jnp.float32)
@@ -158,7 +160,15 @@ def _worker(n_particles: int, n_steps: int, risk: bool, impl: str) -> dict:
     q0 = jnp.radians(jnp.asarray([5, 0, 0, 30, 10, 10, 80, 10, 5, 0], jnp.float32))
     qs = q0[None] + 0.2 * jnp.sin(t)[:, None]
     qdots = 0.2 * jnp.cos(t)[:, None] * jnp.ones((1, 10), jnp.float32)
-    obs = simulate_observations(qs, qdots, 1.0 / RATE_HZ, params)
+    return params, simulate_observations(qs, qdots, 1.0 / RATE_HZ, params)
+
+
+def _worker(n_particles: int, n_steps: int, risk: bool, impl: str) -> dict:
+    import jax
+
+    from estimation import ParticleFilterConfig, run_particle_filter
+
+    params, obs = _observations(n_steps)
     risk_fn = None
     if risk:
         import dula_jax
@@ -202,17 +212,11 @@ def _stream(n_particles: int, n_samples: int) -> int:
         StreamingEstimator,
         observations_to_trajectory,
         run_particle_filter,
-        simulate_observations,
         trajectory_to_observations,
     )
-    from kinematics import default_params
 
-    params = default_params(jnp.float32)
-    t = jnp.arange(n_samples, dtype=jnp.float32) / RATE_HZ
-    q0 = jnp.radians(jnp.asarray([5, 0, 0, 30, 10, 10, 80, 10, 5, 0], jnp.float32))
-    qs = q0[None] + 0.2 * jnp.sin(t)[:, None]
-    qdots = 0.2 * jnp.cos(t)[:, None] * jnp.ones((1, 10), jnp.float32)
-    traj = observations_to_trajectory(simulate_observations(qs, qdots, 1.0 / RATE_HZ, params))
+    params, obs = _observations(n_samples)
+    traj = observations_to_trajectory(obs)
     cfg = dataclasses.replace(WORKING_POSTURE_FILTER, n_particles=n_particles,
                               risk_fn=lambda q: dula_jax.score_joints(q, params).grand)
     obs = trajectory_to_observations(traj, jnp.float32)
@@ -281,18 +285,11 @@ def _series(n_particles: int, n_steps: int, seconds: float) -> int:
     import dataclasses
 
     import jax
-    import jax.numpy as jnp
     import numpy as np
 
-    from estimation import WORKING_POSTURE_FILTER, run_particle_filter, simulate_observations
-    from kinematics import default_params
+    from estimation import WORKING_POSTURE_FILTER, run_particle_filter
 
-    params = default_params(jnp.float32)
-    t = jnp.arange(n_steps, dtype=jnp.float32) / RATE_HZ
-    q0 = jnp.radians(jnp.asarray([5, 0, 0, 30, 10, 10, 80, 10, 5, 0], jnp.float32))
-    qs = q0[None] + 0.2 * jnp.sin(t)[:, None]
-    qdots = 0.2 * jnp.cos(t)[:, None] * jnp.ones((1, 10), jnp.float32)
-    obs = simulate_observations(qs, qdots, 1.0 / RATE_HZ, params)
+    params, obs = _observations(n_steps)
     cfg = dataclasses.replace(WORKING_POSTURE_FILTER, n_particles=n_particles)
     jax.block_until_ready(run_particle_filter(jax.random.key(0), obs, params, cfg))
     load = os.getloadavg()[0]
@@ -316,7 +313,8 @@ def _series(n_particles: int, n_steps: int, seconds: float) -> int:
     for k in range(0, len(medians), 15):
         print("  " + " ".join(f"{r:.0f}" for r in medians[k:k + 15]))
     slow = f"{np.median(rates[~fast]):.0f} steps/s" if (~fast).any() else "none"
-    print(f"full speed (runs at >= 80% of the fastest): median {np.median(rates[fast]):.0f} "
+    print(f"fast runs (>= 80% of this series' fastest; full speed only if the series met "
+          f"it): median {np.median(rates[fast]):.0f} "
           f"steps/s, RTF {np.median(rates[fast]) / RATE_HZ:.1f}x; the rest: {slow}, "
           f"{walls[~fast].sum() / walls.sum():.0%} of the time")
     return 0

@@ -25,11 +25,17 @@ def _fake_fits(folder, pid, codes=(), progress=None):
             for i, c in enumerate(codes)}
 
 
-@pytest.mark.slow
-def test_quick_run_chooses_before_the_held_out_run_and_writes_both(tmp_path, monkeypatch):
+@pytest.fixture
+def quick_args(tmp_path, monkeypatch):
+    """The quick run's arguments on the reach source, the ADL001 fits stood in for."""
     monkeypatch.setattr(run, "reference_postures", _fake_fits)
     monkeypatch.setattr(run, "ue_adl_dir", lambda data, participants: tmp_path)
-    args = ["--quick", "--sources", "reaches", "--out", str(tmp_path)]
+    return ["--quick", "--sources", "reaches", "--out", str(tmp_path)]
+
+
+@pytest.mark.slow
+def test_quick_run_chooses_before_the_held_out_run_and_writes_both(tmp_path, quick_args):
+    args = quick_args
     with pytest.raises(ValueError, match="tuning stage first"):
         main([*args, "--stage", "held-out"])
     assert main(args) == 0
@@ -84,13 +90,11 @@ def test_missing_recordings_exit_with_status_2_and_one_line(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_calibration_fit_covers_its_tuning_data_and_keeps_the_tuning_estimates(tmp_path,
-                                                                              monkeypatch):
+                                                                              quick_args):
     # The capture runs the default (locked on) with the tuning stage's keys: its estimates are
     # that stage's, so its shipped floor's offline 2-sd coverage is the tuning stage's (the
     # filter's own reported std); the fitted floor meets the target on the data it was fitted to.
-    monkeypatch.setattr(run, "reference_postures", _fake_fits)
-    monkeypatch.setattr(run, "ue_adl_dir", lambda data, participants: tmp_path)
-    args = ["--quick", "--sources", "reaches", "--out", str(tmp_path)]
+    args = quick_args
     assert main([*args, "--calibration-fit"]) == 0
     fit = json.loads((tmp_path / "calibration_fit.json").read_text())
     rec = fit["sources"]["reaches"]
@@ -107,20 +111,19 @@ def test_calibration_fit_covers_its_tuning_data_and_keeps_the_tuning_estimates(t
     assert "fitted floor" in (tmp_path / "calibration_fit.md").read_text().lower()
 
 
-def test_null_space_reference_on_the_held_out_set_uses_its_people(tmp_path, monkeypatch):
+def test_null_space_reference_on_the_held_out_set_uses_its_people(tmp_path, quick_args,
+                                                                 monkeypatch):
     # ``--null-space --stage held-out`` solves on the held-out trials toward the held-out
     # people's own habits, writes its own files and leaves the tuning sets' reference alone.
     from experiments.estimation_generalisation import null_space
     from experiments.estimation_generalisation.sources import REACH_SEEDS
 
-    monkeypatch.setattr(run, "reference_postures", _fake_fits)
-    monkeypatch.setattr(run, "ue_adl_dir", lambda data, participants: tmp_path)
     seen = []
     solve = null_space.nearest_to_rest
     monkeypatch.setattr(null_space, "nearest_to_rest",
                         lambda frames, params, rest, scale: seen.append(rest) or solve(
                             frames, params, rest, scale))
-    args = ["--quick", "--sources", "reaches", "--out", str(tmp_path), "--null-space"]
+    args = [*quick_args, "--null-space"]
     assert main([*args, "--stage", "held-out"]) == 0
     rec = json.loads((tmp_path / "null_space_held_out.json").read_text())
     assert rec["split"] == "held_out" and not (tmp_path / "null_space.json").exists()
@@ -154,13 +157,11 @@ def test_null_space_toward_a_static_trials_own_median_is_the_truth(tmp_path):
 
 @pytest.mark.slow
 def test_estimators_run_the_chosen_default_as_the_held_out_stage_and_calibrate_it(tmp_path,
-                                                                                  monkeypatch):
+                                                                                  quick_args):
     # ``--estimators`` needs the tuning stage's choice; its default is the held-out stage's
     # filter with the same keys (its deviations the same up to the RULA histogram's and
     # quantiles' extra outputs in the program), and its calibration is the common measures'.
-    monkeypatch.setattr(run, "reference_postures", _fake_fits)
-    monkeypatch.setattr(run, "ue_adl_dir", lambda data, participants: tmp_path)
-    args = ["--quick", "--sources", "reaches", "--out", str(tmp_path)]
+    args = quick_args
     with pytest.raises(ValueError, match="tuning stage first"):
         main([*args, "--estimators"])
     assert main(args) == 0
