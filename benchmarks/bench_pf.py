@@ -30,9 +30,8 @@ machine's load (``uptime``) before and after.
 ``--particles``) run again and again in one process for SECONDS after compilation; prints the
 steps/s in time order (the median of each 2 s), the median of the runs at or above 80% of the
 fastest (the full-speed figure, if the series met full speed at all), that of the rest, and the
-share of the time spent in them. It
-tells the machine's slow stretches from the program's speed: a compiled program does not change
-speed within a process, the machine does.
+share of the time spent in them. It tells the machine's slow stretches from the program's
+speed: a compiled program does not change speed within a process, the machine does.
 
 ``--stream``: per-sample latency of ``estimation.StreamingEstimator.push`` (one sample in, the
 posterior mean, spread and RULA distribution back on the host) after compilation, p50 and p99
