@@ -340,8 +340,8 @@ def main() -> int:
     if args.stream:
         return _stream(args.stream_particles, args.stream_samples)
     if args.series is not None:
-        if args.series <= 0:
-            ap.error(f"--series needs a positive number of seconds, got {args.series}")
+        if not 0 < args.series < float("inf"):  # NaN fails too
+            ap.error(f"--series needs a positive, finite number of seconds, got {args.series}")
         n = args.particles[0] if args.particles != ap.get_default("particles") else 5000
         return _series(n, args.steps, args.series)
     if args.worker:

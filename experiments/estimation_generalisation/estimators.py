@@ -20,7 +20,6 @@ end.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import time
 from pathlib import Path
@@ -42,7 +41,7 @@ from ..common.calibration import (
 from ..common.report import to_json, write_files
 from .candidates import candidates
 from .report import SOURCE_LABELS
-from .run import KEY_SEED, MED, Q3, QUICK, source_record, split_trials
+from .run import KEY_SEED, MED, Q3, QUICK, read_chosen, source_record, split_trials
 from .sources import SOURCES, Trial
 
 ESTIMATORS = {"default": "the default (chosen.json)", "paper_pf": "paper's PF",
@@ -88,23 +87,18 @@ def estimators_on_split(out: Path, split: str = "held_out", *, quick: bool = Fal
                         sources=SOURCES, n_particles: int = 2000, data=None) -> dict:
     """The default of ``chosen.json`` beside the paper's PF and Online-IK on ``split``'s
     trials (module docstring); returns the record written to ``{split}_estimators.json``."""
-    path = out / "chosen.json"
-    if not path.is_file():
-        raise ValueError(f"{path} is missing: run the tuning stage first (--stage tune)")
-    chosen = json.loads(path.read_text())
-    if chosen["quick"] != quick:
-        raise ValueError(f"{path} was written by a run with quick={chosen['quick']}; "
-                         "run the tuning stage with the same sizes first")
+    chosen = read_chosen(out, quick)
     n_particles = QUICK["particles"] if quick else n_particles
     steps = QUICK["steps"] if quick else None
     load0, t0 = os.getloadavg()[0], time.perf_counter()
     trials, sizes, motion, loo = split_trials(split, sources, quick, data)
     name = chosen["chosen"]
 
-    def default_for(tr: Trial) -> ParticleFilterConfig:
-        cfg = candidates(loo[tr.group] if tr.group else motion, n_particles)[name]
-        return dataclasses.replace(cfg, risk_fn=rula_default_person,
+    def calibrated(m) -> ParticleFilterConfig:  # the chosen candidate with its RULA and quantiles
+        return dataclasses.replace(candidates(m, n_particles)[name], risk_fn=rula_default_person,
                                    quantile_levels=INTERVAL_LEVELS)
+
+    every, per_group = calibrated(motion), {g: calibrated(m) for g, m in loo.items()}
 
     paper = ParticleFilterConfig(n_particles=n_particles, prior_mean=np.zeros(10),
                                  accel_std=PAPER_PF_ACCEL)
@@ -116,7 +110,8 @@ def estimators_on_split(out: Path, split: str = "held_out", *, quick: bool = Fal
     curves = {}
     for src in sources:
         t = time.perf_counter()
-        rows = [run_trial(i, tr, key, {"default": default_for(tr), "paper_pf": paper,
+        rows = [run_trial(i, tr, key, {"default": per_group[tr.group] if tr.group else every,
+                                       "paper_pf": paper,
                                        "online_ik": ik}, steps, score)
                 for i, tr in enumerate(tqdm(trials[src], desc=f"estimators {src}",
                                             leave=False))]

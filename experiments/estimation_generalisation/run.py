@@ -205,16 +205,23 @@ def tune(out: Path, **kw) -> dict:
     return record
 
 
-def held_out(out: Path, **kw) -> dict:
-    """Today's user default and the chosen candidate (chosen.json) on the held-out sets."""
+def read_chosen(out: Path, quick: bool) -> dict:
+    """The tuning stage's choice (``out``/chosen.json); a ``ValueError`` naming the file if it
+    is missing or was written by a run of other sizes (``quick``)."""
     import json
 
     path = out / "chosen.json"
     if not path.is_file():
         raise ValueError(f"{path} is missing: run the tuning stage first (--stage tune)")
     chosen = json.loads(path.read_text())
-    if chosen["quick"] != kw.get("quick", False):
+    if chosen["quick"] != quick:
         raise ValueError(f"{path} was written by a run with quick={chosen['quick']}; "
                          "run the tuning stage with the same sizes first")
+    return chosen
+
+
+def held_out(out: Path, **kw) -> dict:
+    """Today's user default and the chosen candidate (chosen.json) on the held-out sets."""
+    chosen = read_chosen(out, kw.get("quick", False))
     names = tuple(dict.fromkeys(("working", chosen["chosen"])))
     return run_split("held_out", names, out, extra={"chosen": chosen}, **kw)
